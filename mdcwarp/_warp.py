@@ -1,0 +1,67 @@
+"""Warp set-up kept inside the library: initialisation, kernel cache, device and dtype choice.
+
+Experiments never touch ``wp.config`` themselves (a Hydra task function that does cannot be
+pickled by the parallel launchers); they call :func:`init` with plain strings.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import warp as wp
+
+__all__ = ["init", "resolve_device", "scalar_type", "np_dtype", "trial_major"]
+
+_initialised = False
+
+
+def init(quiet: bool = True, cache_dir: str | None = None) -> None:
+    """Initialise Warp once. The kernel cache lives in ``$MDCWARP_KERNEL_CACHE`` if set
+    (else Warp's default user cache), outside the repository, so reruns do not recompile."""
+    global _initialised
+    if _initialised:
+        return
+    wp.config.quiet = quiet
+    cache = cache_dir or os.environ.get("MDCWARP_KERNEL_CACHE")
+    if cache:
+        wp.config.kernel_cache_dir = cache
+    wp.init()
+    _initialised = True
+
+
+def resolve_device(device: str | None = "auto") -> str:
+    """'auto' -> 'cuda:0' when a GPU is present, else 'cpu'; otherwise validate the name."""
+    init()
+    if device in (None, "", "auto"):
+        return "cuda:0" if wp.get_cuda_device_count() > 0 else "cpu"
+    device = str(device)
+    if device.startswith("cuda"):
+        if wp.get_cuda_device_count() == 0:
+            raise ValueError(f"device={device!r} was asked for but no CUDA device is available: use device=cpu")
+        idx = int(device.split(":")[1]) if ":" in device else 0
+        if idx >= wp.get_cuda_device_count():
+            raise ValueError(f"device={device!r}: only {wp.get_cuda_device_count()} CUDA device(s) present")
+        return f"cuda:{idx}"
+    if device != "cpu":
+        raise ValueError(f"unknown device {device!r}: use 'cpu', 'cuda', 'cuda:N' or 'auto'")
+    return device
+
+
+def scalar_type(dtype: str | type):
+    """'float32' / 'float64' (or the Warp types) -> Warp scalar type."""
+    if dtype in ("float32", "f4", wp.float32, np.float32):
+        return wp.float32
+    if dtype in ("float64", "f8", wp.float64, np.float64):
+        return wp.float64
+    raise ValueError(f"dtype must be 'float32' or 'float64', got {dtype!r}")
+
+
+def np_dtype(scalar) -> type:
+    return np.float64 if scalar == wp.float64 else np.float32
+
+
+def trial_major(device: str) -> bool:
+    """Memory layout: on the CPU each trial's scratch is contiguous (cache friendly); on a GPU the
+    trial index is the fastest-varying one, so neighbouring threads read neighbouring words."""
+    return not str(device).startswith("cuda")

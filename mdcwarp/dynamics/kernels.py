@@ -1,0 +1,416 @@
+"""Warp building blocks of the batched articulated dynamics, generated per scalar type.
+
+``get(scalar)`` returns a namespace of Warp structs, functions and kernels for ``wp.float32`` or
+``wp.float64``. Every function works on one trial ``t`` (one thread per trial), so a kernel that
+chains them does the whole step for a trial without synchronisation; on the CPU the threads run
+one after another, on a GPU side by side.
+
+Conventions (Featherstone's spatial algebra in world coordinates about the world origin):
+
+- a motion vector is a pair (w, v): angular part w and linear velocity v of the body-fixed point
+  that is at the world origin; a force is (n, f): moment about the origin and force.
+- link ``i`` has motion subspace ``S_i = (z_i, o_i x z_i)`` (hinge about world axis z_i through
+  point o_i) or ``(0, z_i)`` (slide). A point x on link i moves with ``v_x = Sv + Sw x x``.
+- composite inertias are plain sums in this frame, so CRBA needs no frame transforms.
+- gravity enters RNEA as a base acceleration ``a_0 = (0, -g)``.
+
+Shapes use T trials, n DoFs (links), M markers, V model variants (``model_id[t]`` picks one).
+"""
+
+# no `from __future__ import annotations`: Warp resolves the closure types in annotations eagerly
+from types import SimpleNamespace
+
+import warp as wp
+
+__all__ = ["get", "HINGE", "SLIDE"]
+
+HINGE = 0
+SLIDE = 1
+
+_CACHE: dict = {}
+
+
+def get(scalar) -> SimpleNamespace:
+    """Kernels and functions for ``scalar`` (``wp.float32`` or ``wp.float64``), built once."""
+    key = wp.types.type_repr(scalar)
+    if key not in _CACHE:
+        _CACHE[key] = _build(scalar)
+    return _CACHE[key]
+
+
+def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp code generic
+    vec3 = wp.types.vector(3, scalar)
+    mat33 = wp.types.matrix((3, 3), scalar)
+
+    @wp.struct
+    class ModelArrays:
+        """Model on the device. n links, M markers, V variants (one per distinct scaling)."""
+
+        parent: wp.array(dtype=wp.int32)  # (n,) parent link, -1 = world
+        jtype: wp.array(dtype=wp.int32)  # (n,) HINGE / SLIDE
+        axis: wp.array(dtype=vec3)  # (n,) joint axis in the link frame
+        pos0: wp.array2d(dtype=vec3)  # (V, n) [m] link origin in the parent frame at q = 0
+        mass: wp.array2d(dtype=scalar)  # (V, n) [kg]
+        com: wp.array2d(dtype=vec3)  # (V, n) [m] CoM in the link frame
+        inertia: wp.array2d(dtype=mat33)  # (V, n) [kg m^2] about the CoM, link frame
+        marker_link: wp.array(dtype=wp.int32)  # (M,) -1 = fixed to the world
+        marker_offset: wp.array2d(dtype=vec3)  # (V, M) [m] in the link frame
+        q_lower: wp.array(dtype=scalar)  # (n,)
+        q_upper: wp.array(dtype=scalar)  # (n,)
+        gravity: vec3  # [m/s^2], e.g. (0, 0, -9.81)
+        n: int
+        nmarkers: int
+
+    @wp.struct
+    class Work:
+        """Per-trial scratch of the dynamics (layout chosen by the host: trial-major on CPU)."""
+
+        R: wp.array2d(dtype=mat33)  # (T, n) link orientation (world)
+        p: wp.array2d(dtype=vec3)  # (T, n) [m] link origin (world)
+        sw: wp.array2d(dtype=vec3)  # (T, n) motion subspace, angular
+        sv: wp.array2d(dtype=vec3)  # (T, n) motion subspace, linear
+        vw: wp.array2d(dtype=vec3)  # (T, n) spatial velocity, angular [rad/s]
+        vv: wp.array2d(dtype=vec3)  # (T, n) spatial velocity, linear [m/s]
+        aw: wp.array2d(dtype=vec3)  # (T, n) spatial bias acceleration (qdd = 0, with gravity)
+        av: wp.array2d(dtype=vec3)  # (T, n)
+        fw: wp.array2d(dtype=vec3)  # (T, n) spatial force, moment [N m]
+        fv: wp.array2d(dtype=vec3)  # (T, n) spatial force, force [N]
+        h: wp.array2d(dtype=vec3)  # (T, n) [kg m] first moment m c of each link (world)
+        Io: wp.array2d(dtype=mat33)  # (T, n) [kg m^2] rotational inertia about the world origin
+        cm: wp.array2d(dtype=scalar)  # (T, n) composite mass
+        ch: wp.array2d(dtype=vec3)  # (T, n) composite first moment
+        cI: wp.array2d(dtype=mat33)  # (T, n) composite rotational inertia about the origin
+        A: wp.array3d(dtype=scalar)  # (T, n, n) joint-space mass matrix
+        L: wp.array3d(dtype=scalar)  # (T, n, n) its L^T D L factor (tree-sparse, in place)
+        bias: wp.array2d(dtype=scalar)  # (T, n) b + g [N m or N]
+
+    zero = scalar(0.0)
+    one = scalar(1.0)
+
+    @wp.func
+    def rot_axis(a: vec3, angle: scalar):
+        c = wp.cos(angle)
+        s = wp.sin(angle)
+        C = one - c
+        x = a[0]
+        y = a[1]
+        z = a[2]
+        return mat33(
+            c + x * x * C, x * y * C - z * s, x * z * C + y * s,
+            y * x * C + z * s, c + y * y * C, y * z * C - x * s,
+            z * x * C - y * s, z * y * C + x * s, c + z * z * C,
+        )
+
+    @wp.func
+    def skew_sq(c: vec3):
+        """(|c|^2 I - c c^T): the parallel-axis term per unit mass."""
+        d = wp.dot(c, c)
+        return mat33(
+            d - c[0] * c[0], -c[0] * c[1], -c[0] * c[2],
+            -c[1] * c[0], d - c[1] * c[1], -c[1] * c[2],
+            -c[2] * c[0], -c[2] * c[1], d - c[2] * c[2],
+        )
+
+    @wp.func
+    def forward_kinematics(mdl: ModelArrays, v: int, t: int, q: wp.array2d(dtype=scalar),
+                           qd: wp.array2d(dtype=scalar), w: Work):
+        """Link poses, motion subspaces, spatial velocities and inertias of trial t."""
+        ident = wp.identity(n=3, dtype=scalar)
+        for i in range(mdl.n):
+            par = mdl.parent[i]
+            Rp = ident
+            pp = vec3(zero)
+            vwp = vec3(zero)
+            vvp = vec3(zero)
+            if par >= 0:
+                Rp = w.R[t, par]
+                pp = w.p[t, par]
+                vwp = w.vw[t, par]
+                vvp = w.vv[t, par]
+            ax = mdl.axis[i]
+            z = Rp * ax
+            o = pp + Rp * mdl.pos0[v, i]
+            qi = q[t, i]
+            Ri = Rp
+            sw = vec3(zero)
+            sv = z
+            if mdl.jtype[i] == 0:
+                Ri = Rp * rot_axis(ax, qi)
+                sw = z
+                sv = wp.cross(o, z)
+            else:
+                o = o + z * qi
+            w.R[t, i] = Ri
+            w.p[t, i] = o
+            w.sw[t, i] = sw
+            w.sv[t, i] = sv
+            w.vw[t, i] = vwp + sw * qd[t, i]
+            w.vv[t, i] = vvp + sv * qd[t, i]
+            m = mdl.mass[v, i]
+            c = o + Ri * mdl.com[v, i]
+            w.h[t, i] = c * m
+            w.Io[t, i] = Ri * mdl.inertia[v, i] * wp.transpose(Ri) + skew_sq(c) * m
+
+    @wp.func
+    def rnea(mdl: ModelArrays, v: int, t: int, qd: wp.array2d(dtype=scalar), qdd: wp.array2d(dtype=scalar),
+             use_qdd: int, gravity_on: int, w: Work, tau: wp.array2d(dtype=scalar)):
+        """Inverse dynamics tau = A qdd + b + g (qdd taken as 0 unless use_qdd; g only if gravity_on).
+
+        With use_qdd = 0 and gravity_on = 1 the accelerations left in w.aw/w.av are the bias
+        accelerations used for the markers' Jdot qdot.
+        """
+        a0 = vec3(zero)
+        if gravity_on != 0:
+            a0 = -mdl.gravity
+        for i in range(mdl.n):
+            par = mdl.parent[i]
+            apw = vec3(zero)
+            apv = a0
+            if par >= 0:
+                apw = w.aw[t, par]
+                apv = w.av[t, par]
+            sw = w.sw[t, i]
+            sv = w.sv[t, i]
+            vw = w.vw[t, i]
+            vv = w.vv[t, i]
+            qdi = qd[t, i]
+            # (V x S) qd : spatial motion cross product
+            aw = apw + wp.cross(vw, sw) * qdi
+            av = apv + (wp.cross(vw, sv) + wp.cross(vv, sw)) * qdi
+            if use_qdd != 0:
+                aw = aw + sw * qdd[t, i]
+                av = av + sv * qdd[t, i]
+            w.aw[t, i] = aw
+            w.av[t, i] = av
+            m = mdl.mass[v, i]
+            hh = w.h[t, i]
+            Io = w.Io[t, i]
+            # I a  and  I V
+            nw = Io * aw + wp.cross(hh, av)
+            nf = av * m - wp.cross(hh, aw)
+            pw = Io * vw + wp.cross(hh, vv)
+            pf = vv * m - wp.cross(hh, vw)
+            # V x* (I V)
+            w.fw[t, i] = nw + wp.cross(vw, pw) + wp.cross(vv, pf)
+            w.fv[t, i] = nf + wp.cross(vw, pf)
+        for k in range(mdl.n):
+            i = mdl.n - 1 - k
+            fw = w.fw[t, i]
+            fv = w.fv[t, i]
+            tau[t, i] = wp.dot(w.sw[t, i], fw) + wp.dot(w.sv[t, i], fv)
+            par = mdl.parent[i]
+            if par >= 0:
+                w.fw[t, par] = w.fw[t, par] + fw
+                w.fv[t, par] = w.fv[t, par] + fv
+
+    @wp.func
+    def crba(mdl: ModelArrays, v: int, t: int, w: Work):
+        """Joint-space mass matrix A (composite rigid bodies) into w.A[t] (tree entries only)."""
+        for i in range(mdl.n):
+            w.cm[t, i] = mdl.mass[v, i]
+            w.ch[t, i] = w.h[t, i]
+            w.cI[t, i] = w.Io[t, i]
+        for k in range(mdl.n):
+            i = mdl.n - 1 - k
+            par = mdl.parent[i]
+            if par >= 0:
+                w.cm[t, par] = w.cm[t, par] + w.cm[t, i]
+                w.ch[t, par] = w.ch[t, par] + w.ch[t, i]
+                w.cI[t, par] = w.cI[t, par] + w.cI[t, i]
+        for i in range(mdl.n):
+            sw = w.sw[t, i]
+            sv = w.sv[t, i]
+            hh = w.ch[t, i]
+            Fw = w.cI[t, i] * sw + wp.cross(hh, sv)
+            Fv = sv * w.cm[t, i] - wp.cross(hh, sw)
+            j = int(i)
+            while j >= 0:
+                a = wp.dot(w.sw[t, j], Fw) + wp.dot(w.sv[t, j], Fv)
+                w.A[t, i, j] = a
+                w.A[t, j, i] = a
+                j = mdl.parent[j]
+
+    @wp.func
+    def ltdl(mdl: ModelArrays, t: int, w: Work):
+        """Factor A = L^T D L in w.L[t] exploiting the tree (Featherstone's LTDL). Returns min pivot."""
+        for i in range(mdl.n):
+            j = int(i)
+            while j >= 0:
+                w.L[t, i, j] = w.A[t, i, j]
+                j = mdl.parent[j]
+        for kk in range(mdl.n):
+            k = mdl.n - 1 - kk
+            dk = w.L[t, k, k]
+            i = mdl.parent[k]
+            while i >= 0:
+                a = w.L[t, k, i] / dk
+                j = int(i)
+                while j >= 0:
+                    w.L[t, i, j] = w.L[t, i, j] - a * w.L[t, k, j]
+                    j = mdl.parent[j]
+                w.L[t, k, i] = a
+                i = mdl.parent[i]
+        dmin = w.L[t, 0, 0]
+        for i in range(mdl.n):
+            dmin = wp.min(dmin, w.L[t, i, i])
+        return dmin
+
+    @wp.func
+    def ltdl_solve(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar), x: wp.array(dtype=scalar)):
+        """Solve A y = x in place, with Lt the (n, n) factor of one trial."""
+        for kk in range(mdl.n):
+            k = mdl.n - 1 - kk
+            xk = x[k]
+            i = mdl.parent[k]
+            while i >= 0:
+                x[i] = x[i] - Lt[k, i] * xk
+                i = mdl.parent[i]
+        for k in range(mdl.n):
+            x[k] = x[k] / Lt[k, k]
+        for k in range(mdl.n):
+            s = x[k]
+            i = mdl.parent[k]
+            while i >= 0:
+                s = s - Lt[k, i] * x[i]
+                i = mdl.parent[i]
+            x[k] = s
+
+    @wp.func
+    def marker_kinematics(mdl: ModelArrays, v: int, t: int, m: int, w: Work):
+        """World position [m], velocity [m/s] and bias acceleration Jdot qdot [m/s^2] of marker m.
+
+        Needs forward_kinematics and the bias pass of rnea (use_qdd = 0, gravity_on = 1).
+        """
+        b = mdl.marker_link[m]
+        off = mdl.marker_offset[v, m]
+        x = off
+        xd = vec3(zero)
+        xdd = vec3(zero)
+        if b >= 0:
+            x = w.p[t, b] + w.R[t, b] * off
+            om = w.vw[t, b]
+            xd = w.vv[t, b] + wp.cross(om, x)
+            xdd = (w.av[t, b] + mdl.gravity) + wp.cross(w.aw[t, b], x) + wp.cross(om, xd)
+        return x, xd, xdd
+
+    @wp.func
+    def marker_position(mdl: ModelArrays, v: int, t: int, m: int, w: Work):
+        b = mdl.marker_link[m]
+        off = mdl.marker_offset[v, m]
+        x = off
+        if b >= 0:
+            x = w.p[t, b] + w.R[t, b] * off
+        return x
+
+    @wp.func
+    def marker_jacobian(mdl: ModelArrays, t: int, m: int, x: vec3, w: Work, J: wp.array2d(dtype=scalar), row: int):
+        """Write the 3 x n Jacobian of marker m (at world point x) into rows row..row+2 of J."""
+        for i in range(mdl.n):
+            J[row, i] = zero
+            J[row + 1, i] = zero
+            J[row + 2, i] = zero
+        j = mdl.marker_link[m]
+        while j >= 0:
+            col = w.sv[t, j] + wp.cross(w.sw[t, j], x)
+            J[row, j] = col[0]
+            J[row + 1, j] = col[1]
+            J[row + 2, j] = col[2]
+            j = mdl.parent[j]
+
+    # ---------------------------------------------------------------- kernels (tests, API, benchmarks)
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def kinematics_kernel(mdl: ModelArrays, model_id: wp.array(dtype=wp.int32), q: wp.array2d(dtype=scalar),
+                          qd: wp.array2d(dtype=scalar), w: Work, markers: wp.array(dtype=wp.int32),
+                          x_out: wp.array2d(dtype=vec3), xd_out: wp.array2d(dtype=vec3),
+                          xdd_out: wp.array2d(dtype=vec3), J_out: wp.array3d(dtype=scalar)):
+        """FK, bias pass, and for each listed marker: position, velocity, Jdot qdot, Jacobian (T, 3K, n)."""
+        t = wp.tid()
+        v = model_id[t]
+        forward_kinematics(mdl, v, t, q, qd, w)
+        rnea(mdl, v, t, qd, qd, 0, 1, w, w.bias)
+        Jt = J_out[t]
+        for k in range(markers.shape[0]):
+            m = markers[k]
+            x, xd, xdd = marker_kinematics(mdl, v, t, m, w)
+            x_out[t, k] = x
+            xd_out[t, k] = xd
+            xdd_out[t, k] = xdd
+            marker_jacobian(mdl, t, m, x, w, Jt, 3 * k)
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def inverse_dynamics_kernel(mdl: ModelArrays, model_id: wp.array(dtype=wp.int32), q: wp.array2d(dtype=scalar),
+                                qd: wp.array2d(dtype=scalar), qdd: wp.array2d(dtype=scalar), use_qdd: int,
+                                gravity_on: int, w: Work, tau: wp.array2d(dtype=scalar)):
+        t = wp.tid()
+        v = model_id[t]
+        forward_kinematics(mdl, v, t, q, qd, w)
+        rnea(mdl, v, t, qd, qdd, use_qdd, gravity_on, w, tau)
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def mass_matrix_kernel(mdl: ModelArrays, model_id: wp.array(dtype=wp.int32), q: wp.array2d(dtype=scalar),
+                           qd: wp.array2d(dtype=scalar), w: Work):
+        t = wp.tid()
+        v = model_id[t]
+        forward_kinematics(mdl, v, t, q, qd, w)
+        crba(mdl, v, t, w)
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def forward_dynamics_kernel(mdl: ModelArrays, model_id: wp.array(dtype=wp.int32), q: wp.array2d(dtype=scalar),
+                                qd: wp.array2d(dtype=scalar), tau: wp.array2d(dtype=scalar), gravity_on: int,
+                                w: Work, qdd: wp.array2d(dtype=scalar), pivot_out: wp.array(dtype=scalar)):
+        """qdd = A^-1 (tau - b - g): FK, RNEA bias, CRBA, LTDL factor and solve."""
+        t = wp.tid()
+        v = model_id[t]
+        forward_kinematics(mdl, v, t, q, qd, w)
+        rnea(mdl, v, t, qd, qd, 0, gravity_on, w, w.bias)
+        crba(mdl, v, t, w)
+        pivot_out[t] = ltdl(mdl, t, w)
+        for i in range(mdl.n):
+            qdd[t, i] = tau[t, i] - w.bias[t, i]
+        ltdl_solve(mdl, w.L[t], qdd[t])
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def integrate_kernel(mdl: ModelArrays, model_id: wp.array(dtype=wp.int32), q: wp.array2d(dtype=scalar),
+                         qd: wp.array2d(dtype=scalar), tau: wp.array2d(dtype=scalar), dt: scalar, nsteps: int,
+                         gravity_on: int, w: Work, qdd: wp.array2d(dtype=scalar)):
+        """nsteps of semi-implicit Euler under constant joint torques tau (per trial, no sync)."""
+        t = wp.tid()
+        v = model_id[t]
+        for s in range(nsteps):
+            forward_kinematics(mdl, v, t, q, qd, w)
+            rnea(mdl, v, t, qd, qd, 0, gravity_on, w, w.bias)
+            crba(mdl, v, t, w)
+            ltdl(mdl, t, w)
+            for i in range(mdl.n):
+                qdd[t, i] = tau[t, i] - w.bias[t, i]
+            ltdl_solve(mdl, w.L[t], qdd[t])
+            for i in range(mdl.n):
+                qd[t, i] = qd[t, i] + dt * qdd[t, i]
+                q[t, i] = q[t, i] + dt * qd[t, i]
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def dynamics_chain_kernel(mdl: ModelArrays, model_id: wp.array(dtype=wp.int32), q: wp.array2d(dtype=scalar),
+                              qd: wp.array2d(dtype=scalar), tau: wp.array2d(dtype=scalar), w: Work,
+                              markers: wp.array(dtype=wp.int32), x_out: wp.array2d(dtype=vec3),
+                              xdd_out: wp.array2d(dtype=vec3), J_out: wp.array3d(dtype=scalar),
+                              qdd: wp.array2d(dtype=scalar)):
+        """The benchmarked chain: FK + marker Jacobians and Jdot qdot + A + bias + factor + solve."""
+        t = wp.tid()
+        v = model_id[t]
+        forward_kinematics(mdl, v, t, q, qd, w)
+        rnea(mdl, v, t, qd, qd, 0, 1, w, w.bias)
+        Jt = J_out[t]
+        for k in range(markers.shape[0]):
+            m = markers[k]
+            x, xd, xdd = marker_kinematics(mdl, v, t, m, w)
+            x_out[t, k] = x
+            xdd_out[t, k] = xdd
+            marker_jacobian(mdl, t, m, x, w, Jt, 3 * k)
+        crba(mdl, v, t, w)
+        ltdl(mdl, t, w)
+        for i in range(mdl.n):
+            qdd[t, i] = tau[t, i] - w.bias[t, i]
+        ltdl_solve(mdl, w.L[t], qdd[t])
+
+    return SimpleNamespace(**{k: v for k, v in locals().items() if not k.startswith("_")})

@@ -1,0 +1,49 @@
+# CMU 41-marker set (Vicon Plug-in Gait full body with CMU labels, plus MT5).
+# Placement facts: Vicon Plug-in Gait reference guide; CMU mocap FAQ (see shared/data/markersets.md).
+# offset: position in the segment frame [m] for the reference male (stature 1.741 m) in the
+# zero pose (x forward, y left, z up, origin at the segment's proximal joint centre).
+# Offsets scale with stature and with the segment's scale factor.
+name: cmu41
+reference_stature: 1.741
+markers:
+  LFHD: {segment: head, offset: [0.080, 0.060, 0.170]}
+  RFHD: {segment: head, offset: [0.080, -0.060, 0.170]}
+  LBHD: {segment: head, offset: [-0.090, 0.060, 0.150]}
+  RBHD: {segment: head, offset: [-0.090, -0.060, 0.150]}
+  C7:   {segment: torso, offset: [-0.080, 0.000, 0.400]}
+  T10:  {segment: torso, offset: [-0.110, 0.000, 0.170]}
+  CLAV: {segment: torso, offset: [0.060, 0.000, 0.370]}
+  STRN: {segment: torso, offset: [0.100, 0.000, 0.200]}
+  RBAC: {segment: torso, offset: [-0.110, -0.080, 0.280]}
+  LSHO: {segment: torso, offset: [0.000, 0.175, 0.405]}
+  LUPA: {segment: upper_arm_l, offset: [0.000, 0.045, -0.120]}
+  LELB: {segment: upper_arm_l, offset: [0.000, 0.035, -0.282]}
+  LFRM: {segment: forearm_l, offset: [0.000, 0.035, -0.120]}
+  LWRA: {segment: forearm_l, offset: [0.000, 0.035, -0.269]}
+  LWRB: {segment: forearm_l, offset: [0.000, -0.025, -0.269]}
+  LFIN: {segment: hand_l, offset: [-0.015, 0.000, -0.075]}
+  RSHO: {segment: torso, offset: [0.000, -0.175, 0.405]}
+  RUPA: {segment: upper_arm_r, offset: [0.000, -0.045, -0.160]}
+  RELB: {segment: upper_arm_r, offset: [0.000, -0.035, -0.282]}
+  RFRM: {segment: forearm_r, offset: [0.000, -0.035, -0.150]}
+  RWRA: {segment: forearm_r, offset: [0.000, -0.035, -0.269]}
+  RWRB: {segment: forearm_r, offset: [0.000, 0.025, -0.269]}
+  RFIN: {segment: hand_r, offset: [-0.015, 0.000, -0.075]}
+  LFWT: {segment: pelvis, offset: [0.090, 0.120, 0.090]}
+  RFWT: {segment: pelvis, offset: [0.090, -0.120, 0.090]}
+  LBWT: {segment: pelvis, offset: [-0.100, 0.050, 0.110]}
+  RBWT: {segment: pelvis, offset: [-0.100, -0.050, 0.110]}
+  LTHI: {segment: thigh_l, offset: [0.000, 0.075, -0.270]}
+  LKNE: {segment: thigh_l, offset: [0.000, 0.050, -0.422]}
+  LSHN: {segment: shank_l, offset: [0.030, 0.050, -0.250]}
+  LANK: {segment: shank_l, offset: [0.000, 0.035, -0.440]}
+  LHEE: {segment: foot_l, offset: [-0.075, 0.000, -0.060]}
+  LTOE: {segment: foot_l, offset: [0.120, 0.000, -0.075]}
+  LMT5: {segment: foot_l, offset: [0.100, 0.045, -0.085]}
+  RTHI: {segment: thigh_r, offset: [0.000, -0.075, -0.300]}
+  RKNE: {segment: thigh_r, offset: [0.000, -0.050, -0.422]}
+  RSHN: {segment: shank_r, offset: [0.030, -0.050, -0.280]}
+  RANK: {segment: shank_r, offset: [0.000, -0.035, -0.440]}
+  RHEE: {segment: foot_r, offset: [-0.075, 0.000, -0.060]}
+  RTOE: {segment: foot_r, offset: [0.120, 0.000, -0.075]}
+  RMT5: {segment: foot_r, offset: [0.100, -0.045, -0.085]}

@@ -1,0 +1,134 @@
+"""Topology of the default human: segments, anatomical joints and their degrees of freedom.
+
+World and zero-pose segment frames: x forward, y left, z up (right-handed), SI units.
+At q = 0 the model stands upright in the anatomical pose (arms hanging, palms forward) and
+every segment frame is aligned with the world; a segment's origin is its proximal joint centre.
+
+Each anatomical joint is a chain of single-axis DoFs applied in the order listed (as MuJoCo
+applies several joints of one body): the segment's orientation is
+``R_parent · R(axis_1, q_1) · R(axis_2, q_2) ...``. Axis signs are chosen so that the anatomical
+names read positive on both sides (flexion, abduction, internal rotation, pronation, ...).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["DofSpec", "JointSpec", "SegmentSpec", "HUMAN_SEGMENTS", "HINGE", "SLIDE"]
+
+HINGE = 0
+SLIDE = 1
+
+X = (1.0, 0.0, 0.0)
+Y = (0.0, 1.0, 0.0)
+Z = (0.0, 0.0, 1.0)
+NX = (-1.0, 0.0, 0.0)
+NY = (0.0, -1.0, 0.0)
+NZ = (0.0, 0.0, -1.0)
+INF = np.inf
+
+
+@dataclass(frozen=True)
+class DofSpec:
+    """One degree of freedom: name, axis in the segment's zero-pose frame, type, limits [rad or m]."""
+
+    name: str
+    axis: tuple[float, float, float]
+    lower: float
+    upper: float
+    kind: int = HINGE
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """An anatomical joint: a short chain of DoFs between a segment and its parent."""
+
+    name: str
+    dofs: tuple[DofSpec, ...]
+
+
+@dataclass(frozen=True)
+class SegmentSpec:
+    """A rigid segment (one MuJoCo body). ``parent`` is None for the root (pelvis)."""
+
+    name: str
+    parent: str | None
+    joint: JointSpec | None
+    side: str = ""  # "l", "r" or ""
+
+
+def _d(name, axis, lo, hi):
+    return DofSpec(name, axis, float(np.deg2rad(lo)), float(np.deg2rad(hi)))
+
+
+def _arm(side: str) -> list[SegmentSpec]:
+    s = side
+    lat = NX if s == "r" else X  # abduction axis (positive = away from the midline)
+    rot = Z if s == "r" else NZ  # internal rotation / pronation
+    dev = NX if s == "r" else X  # radial deviation
+    return [
+        SegmentSpec(f"upper_arm_{s}", "torso", JointSpec(f"shoulder_{s}", (
+            _d(f"shoulder_flexion_{s}", NY, -90, 180),
+            _d(f"shoulder_abduction_{s}", lat, -45, 180),
+            _d(f"shoulder_rotation_{s}", rot, -90, 90),
+        )), s),
+        SegmentSpec(f"forearm_{s}", f"upper_arm_{s}", JointSpec(f"elbow_{s}", (
+            _d(f"elbow_flexion_{s}", NY, -5, 150),
+            _d(f"pronation_{s}", rot, -90, 90),
+        )), s),
+        SegmentSpec(f"hand_{s}", f"forearm_{s}", JointSpec(f"wrist_{s}", (
+            _d(f"wrist_flexion_{s}", NY, -70, 80),
+            _d(f"wrist_deviation_{s}", dev, -25, 35),
+        )), s),
+    ]
+
+
+def _leg(side: str) -> list[SegmentSpec]:
+    s = side
+    lat = NX if s == "r" else X
+    rot = Z if s == "r" else NZ
+    inv = X if s == "r" else NX
+    return [
+        SegmentSpec(f"thigh_{s}", "pelvis", JointSpec(f"hip_{s}", (
+            _d(f"hip_flexion_{s}", NY, -30, 120),
+            _d(f"hip_abduction_{s}", lat, -30, 50),
+            _d(f"hip_rotation_{s}", rot, -40, 40),
+        )), s),
+        SegmentSpec(f"shank_{s}", f"thigh_{s}", JointSpec(f"knee_{s}", (
+            _d(f"knee_flexion_{s}", Y, -5, 140),
+        )), s),
+        SegmentSpec(f"foot_{s}", f"shank_{s}", JointSpec(f"ankle_{s}", (
+            _d(f"ankle_dorsiflexion_{s}", NY, -50, 30),
+            _d(f"ankle_inversion_{s}", inv, -25, 35),
+        )), s),
+    ]
+
+
+ROOT_FLOATING = JointSpec("root", (
+    DofSpec("pelvis_tx", X, -INF, INF, SLIDE),
+    DofSpec("pelvis_ty", Y, -INF, INF, SLIDE),
+    DofSpec("pelvis_tz", Z, -INF, INF, SLIDE),
+    DofSpec("pelvis_yaw", Z, -INF, INF),
+    DofSpec("pelvis_pitch", Y, -INF, INF),
+    DofSpec("pelvis_roll", X, -INF, INF),
+))
+
+HUMAN_SEGMENTS: tuple[SegmentSpec, ...] = tuple(
+    [
+        SegmentSpec("pelvis", None, None),
+        SegmentSpec("torso", "pelvis", JointSpec("lumbar", (
+            _d("lumbar_flexion", Y, -30, 70),
+            _d("lumbar_bending", X, -30, 30),
+            _d("lumbar_rotation", Z, -40, 40),
+        ))),
+        SegmentSpec("head", "torso", JointSpec("neck", (
+            _d("neck_flexion", Y, -50, 60),
+            _d("neck_bending", X, -40, 40),
+            _d("neck_rotation", Z, -70, 70),
+        ))),
+    ]
+    + _arm("r") + _arm("l") + _leg("r") + _leg("l")
+)
+"""The default human in depth-first order (parents before children; MJCF export keeps this order)."""
