@@ -22,7 +22,10 @@ def init(quiet: bool = True, cache_dir: str | None = None) -> None:
     global _initialised
     if _initialised:
         return
-    wp.config.quiet = quiet
+    if quiet:
+        wp.config.quiet = True  # older Warp
+        if hasattr(wp, "LOG_WARNING"):
+            wp.config.log_level = wp.LOG_WARNING  # Warp >= 1.10: no banner, no per-module load lines
     cache = cache_dir or os.environ.get("MDCWARP_KERNEL_CACHE")
     if cache:
         wp.config.kernel_cache_dir = cache

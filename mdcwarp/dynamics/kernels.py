@@ -147,9 +147,13 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             w.vw[t, i] = vwp + sw * qd[t, i]
             w.vv[t, i] = vvp + sv * qd[t, i]
             m = mdl.mass[v, i]
-            c = o + Ri * mdl.com[v, i]
-            w.h[t, i] = c * m
-            w.Io[t, i] = Ri * mdl.inertia[v, i] * wp.transpose(Ri) + skew_sq(c) * m
+            if m != zero:
+                c = o + Ri * mdl.com[v, i]
+                w.h[t, i] = c * m
+                w.Io[t, i] = Ri * mdl.inertia[v, i] * wp.transpose(Ri) + skew_sq(c) * m
+            else:  # massless link inside a multi-DoF joint
+                w.h[t, i] = vec3(zero)
+                w.Io[t, i] = mat33(zero)
 
     @wp.func
     def rnea(mdl: ModelArrays, v: int, t: int, qd: wp.array2d(dtype=scalar), qdd: wp.array2d(dtype=scalar),
@@ -183,16 +187,21 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             w.aw[t, i] = aw
             w.av[t, i] = av
             m = mdl.mass[v, i]
-            hh = w.h[t, i]
-            Io = w.Io[t, i]
-            # I a  and  I V
-            nw = Io * aw + wp.cross(hh, av)
-            nf = av * m - wp.cross(hh, aw)
-            pw = Io * vw + wp.cross(hh, vv)
-            pf = vv * m - wp.cross(hh, vw)
-            # V x* (I V)
-            w.fw[t, i] = nw + wp.cross(vw, pw) + wp.cross(vv, pf)
-            w.fv[t, i] = nf + wp.cross(vw, pf)
+            fw = vec3(zero)
+            fv = vec3(zero)
+            if m != zero:
+                hh = w.h[t, i]
+                Io = w.Io[t, i]
+                # I a  and  I V
+                nw = Io * aw + wp.cross(hh, av)
+                nf = av * m - wp.cross(hh, aw)
+                pw = Io * vw + wp.cross(hh, vv)
+                pf = vv * m - wp.cross(hh, vw)
+                # V x* (I V)
+                fw = nw + wp.cross(vw, pw) + wp.cross(vv, pf)
+                fv = nf + wp.cross(vw, pf)
+            w.fw[t, i] = fw
+            w.fv[t, i] = fv
         for k in range(mdl.n):
             i = mdl.n - 1 - k
             fw = w.fw[t, i]
@@ -274,6 +283,76 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
                 s = s - Lt[k, i] * x[i]
                 i = mdl.parent[i]
             x[k] = s
+
+    @wp.func
+    def whiten_rows3(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar), leaf: int, J: wp.array2d(dtype=scalar), row: int):
+        """Rows row..row+2 of J, non-zero only on the ancestors of link ``leaf``, become
+        D^-1/2 L^-T J^T in place (only that ancestor path is touched), so that
+        J A^-1 J^T = Jw Jw^T and J qdd = Jw z with z = D^1/2 L qdd."""
+        k = int(leaf)
+        while k >= 0:
+            x0 = J[row, k]
+            x1 = J[row + 1, k]
+            x2 = J[row + 2, k]
+            i = mdl.parent[k]
+            while i >= 0:
+                lk = Lt[k, i]
+                J[row, i] = J[row, i] - lk * x0
+                J[row + 1, i] = J[row + 1, i] - lk * x1
+                J[row + 2, i] = J[row + 2, i] - lk * x2
+                i = mdl.parent[i]
+            s = one / wp.sqrt(Lt[k, k])
+            J[row, k] = x0 * s
+            J[row + 1, k] = x1 * s
+            J[row + 2, k] = x2 * s
+            k = mdl.parent[k]
+
+    @wp.func
+    def whiten_row1(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar), leaf: int, J: wp.array2d(dtype=scalar), row: int):
+        """Single-row version of whiten_rows3."""
+        k = int(leaf)
+        while k >= 0:
+            x0 = J[row, k]
+            i = mdl.parent[k]
+            while i >= 0:
+                J[row, i] = J[row, i] - Lt[k, i] * x0
+                i = mdl.parent[i]
+            J[row, k] = x0 / wp.sqrt(Lt[k, k])
+            k = mdl.parent[k]
+
+    @wp.func
+    def unwhiten(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar), z: wp.array(dtype=scalar), out: wp.array(dtype=scalar)):
+        """out = L^-1 D^-1/2 z (joint space from whitened coordinates)."""
+        for k in range(mdl.n):
+            s = z[k] / wp.sqrt(Lt[k, k])
+            i = mdl.parent[k]
+            while i >= 0:
+                s = s - Lt[k, i] * out[i]
+                i = mdl.parent[i]
+            out[k] = s
+
+    @wp.func
+    def whiten(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar), x: wp.array(dtype=scalar), out: wp.array(dtype=scalar)):
+        """out = D^1/2 L x (whitened coordinates of a joint-space vector)."""
+        for k in range(mdl.n):
+            s = x[k]
+            i = mdl.parent[k]
+            while i >= 0:
+                s = s + Lt[k, i] * x[i]
+                i = mdl.parent[i]
+            out[k] = s * wp.sqrt(Lt[k, k])
+
+    @wp.func
+    def whitened_force(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar), z: wp.array(dtype=scalar), out: wp.array(dtype=scalar)):
+        """out += L^T D^1/2 z, i.e. A qdd for qdd = L^-1 D^-1/2 z."""
+        for kk in range(mdl.n):
+            k = mdl.n - 1 - kk
+            y = z[k] * wp.sqrt(Lt[k, k])
+            out[k] = out[k] + y
+            i = mdl.parent[k]
+            while i >= 0:
+                out[i] = out[i] + Lt[k, i] * y
+                i = mdl.parent[i]
 
     @wp.func
     def marker_kinematics(mdl: ModelArrays, v: int, t: int, m: int, w: Work):

@@ -1,0 +1,126 @@
+"""Marker tasks: groupings of markers into priority levels, gains, and their packing per trial."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["TaskSpec", "ControllerSettings", "PAPER_LEVELS", "pack_tasks"]
+
+PAPER_LEVELS = (("RSHO", "LWRA"), ("LELB", "RWRA"))
+"""Demircan et al.'s hierarchy: {right shoulder, left wrist} at level 1, {left elbow, right wrist} at level 2."""
+
+
+@dataclass
+class TaskSpec:
+    """One trial's hierarchy of marker tasks.
+
+    Attributes:
+        levels: marker labels per level, highest priority first.
+        kp: position gain per level [1/s^2] (a scalar applies to every level).
+        kv: velocity gain per level [1/s].
+        posture_kp: posture stiffness [1/s^2]; posture_kv: posture damping [1/s] (mass-weighted,
+            acting in the null space of all marker levels).
+    """
+
+    levels: Sequence[Sequence[str]] = PAPER_LEVELS
+    kp: float | Sequence[float] = 400.0
+    kv: float | Sequence[float] = 40.0
+    posture_kp: float = 4.0
+    posture_kv: float = 4.0
+
+    def gains(self) -> tuple[np.ndarray, np.ndarray]:
+        L = len(self.levels)
+        kp = np.broadcast_to(np.asarray(self.kp, float), (L,)) if np.ndim(self.kp) == 0 else np.asarray(self.kp, float)
+        kv = np.broadcast_to(np.asarray(self.kv, float), (L,)) if np.ndim(self.kv) == 0 else np.asarray(self.kv, float)
+        if kp.shape != (L,) or kv.shape != (L,):
+            raise ValueError(f"kp and kv need one value per level ({L} levels), got {np.shape(self.kp)} and {np.shape(self.kv)}")
+        return kp, kv
+
+    def validate(self, available: Sequence[str], where: str = "the data") -> None:
+        """Raise ValueError naming the problem: empty level, unknown or repeated marker, bad gain."""
+        if len(self.levels) == 0:
+            raise ValueError("the task hierarchy has no level: give at least one subset of markers")
+        seen: dict[str, int] = {}
+        avail = set(available)
+        for k, lev in enumerate(self.levels, 1):
+            if isinstance(lev, str):
+                raise ValueError(f"level {k} is the string {lev!r}: give a list of marker labels, e.g. [{lev!r}]")
+            if len(lev) == 0:
+                raise ValueError(f"level {k} is an empty subset of markers: remove it or name at least one marker")
+            for m in lev:
+                if m not in avail:
+                    raise ValueError(f"level {k} names marker {m!r}, which {where} lacks; available: {sorted(avail)}")
+                if m in seen:
+                    raise ValueError(f"marker {m!r} appears in level {seen[m]} and level {k}: put each marker in one level")
+                seen[m] = k
+        kp, kv = self.gains()
+        for name, g in (("kp", kp), ("kv", kv)):
+            if np.any(~np.isfinite(g)) or np.any(g < 0):
+                raise ValueError(f"gain {name}={g.tolist()} must be finite and >= 0 (per level, [1/s^2] for kp, [1/s] for kv)")
+        for name, g in (("posture_kp", self.posture_kp), ("posture_kv", self.posture_kv)):
+            if not np.isfinite(g) or g < 0:
+                raise ValueError(f"gain {name}={g!r} must be finite and >= 0")
+
+
+@dataclass
+class ControllerSettings:
+    """Settings shared by all trials of a batch.
+
+    Attributes:
+        vmax: [m/s] saturation of the velocity the position error may command (Kp/Kv e).
+        sr_eps: eigenvalues of a level's Lambda^-1 below sr_eps x its largest raw diagonal are dropped.
+        sr_damp: relative damping lambda of the task-space inverse (sigma / (sigma^2 + lambda^2)).
+        joint_limits: enable the joint-limit task at the top of the hierarchy.
+        jl_margin [rad], jl_kp [1/s^2], jl_kv [1/s]: its activation margin and gains.
+        max_rows: rows per level at most (3 per marker); None: from the largest level.
+    """
+
+    vmax: float = 1.0
+    sr_eps: float = 1e-6
+    sr_damp: float = 1e-4
+    joint_limits: bool = False
+    jl_margin: float = 0.02
+    jl_kp: float = 400.0
+    jl_kv: float = 40.0
+    max_rows: int | None = None
+    extra: dict = field(default_factory=dict)
+
+
+def pack_tasks(specs: Sequence[TaskSpec], marker_names: Sequence[str]):
+    """Per-trial arrays for the kernels.
+
+    Returns dict with slot_marker (T, S) int32, level_start (T, L + 1) int32, n_levels (T,),
+    kp, kv (T, L), post_kp, post_kv (T,), and the largest level size in markers.
+    """
+    T = len(specs)
+    lookup = {m: i for i, m in enumerate(marker_names)}
+    L = max(len(s.levels) for s in specs)
+    S = max(sum(len(lv) for lv in s.levels) for s in specs)
+    slot = np.zeros((T, max(S, 1)), np.int32)
+    start = np.zeros((T, L + 1), np.int32)
+    nlev = np.zeros(T, np.int32)
+    kp = np.zeros((T, L))
+    kv = np.zeros((T, L))
+    pkp = np.zeros(T)
+    pkv = np.zeros(T)
+    widest = 1
+    for t, s in enumerate(specs):
+        k = 0
+        gp, gv = s.gains()
+        for li, lev in enumerate(s.levels):
+            start[t, li] = k
+            for m in lev:
+                slot[t, k] = lookup[m]
+                k += 1
+            widest = max(widest, len(lev))
+        start[t, len(s.levels):] = k
+        nlev[t] = len(s.levels)
+        kp[t, : len(s.levels)] = gp
+        kv[t, : len(s.levels)] = gv
+        pkp[t] = s.posture_kp
+        pkv[t] = s.posture_kv
+    return dict(slot_marker=slot, level_start=start, n_levels=nlev, kp=kp, kv=kv, post_kp=pkp, post_kv=pkv,
+                widest=widest, L=L)

@@ -1,0 +1,7 @@
+"""Marker data: container, synthetic tai chi ground truth, goal trajectories (splines)."""
+
+from .markerdata import MarkerData
+from .synthetic import tai_chi, tai_chi_q
+from .trajectory import spline_goals
+
+__all__ = ["MarkerData", "tai_chi", "tai_chi_q", "spline_goals"]

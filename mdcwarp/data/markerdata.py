@@ -1,0 +1,71 @@
+"""Marker trajectories as the library sees them, whatever their source (file or synthetic)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["MarkerData"]
+
+
+@dataclass
+class MarkerData:
+    """Captured (or generated) marker trajectories in the model's world frame (z up).
+
+    Attributes:
+        labels: (M,) marker labels (as the model's marker set names them).
+        rate: capture rate [Hz].
+        xyz: (F, M, 3) positions [m]; NaN where a marker was not seen.
+        source: where the data came from (file path or generator description).
+        q_true: (F, n) generating joint trajectory when known (synthetic data), else None.
+        dof_names: names of q_true's columns.
+        meta: free-form provenance (noise level, seed, generating model, ...).
+    """
+
+    labels: list[str]
+    rate: float
+    xyz: np.ndarray
+    source: str = ""
+    q_true: np.ndarray | None = None
+    dof_names: list[str] | None = None
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.xyz = np.asarray(self.xyz, dtype=np.float64)
+        if self.xyz.ndim != 3 or self.xyz.shape[2] != 3 or self.xyz.shape[1] != len(self.labels):
+            raise ValueError(f"xyz must have shape (frames, {len(self.labels)} markers, 3), got {self.xyz.shape}")
+        if not np.isfinite(self.rate) or self.rate <= 0:
+            raise ValueError(f"capture rate must be positive [Hz], got {self.rate!r}")
+        if self.nframes < 2:
+            raise ValueError(f"marker data needs at least 2 frames, got {self.nframes}")
+
+    @property
+    def nframes(self) -> int:
+        return int(self.xyz.shape[0])
+
+    @property
+    def time(self) -> np.ndarray:
+        """(F,) [s] sample times, starting at 0."""
+        return np.arange(self.nframes) / self.rate
+
+    @property
+    def duration(self) -> float:
+        return (self.nframes - 1) / self.rate
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(F, M) bool: sample present."""
+        return np.all(np.isfinite(self.xyz), axis=2)
+
+    def select(self, labels) -> MarkerData:
+        """Subset of markers by label (raises naming any label the data lacks)."""
+        idx = self.index(labels)
+        return MarkerData(list(labels), self.rate, self.xyz[:, idx], self.source, self.q_true, self.dof_names, dict(self.meta))
+
+    def index(self, labels) -> np.ndarray:
+        lookup = {m: i for i, m in enumerate(self.labels)}
+        missing = [m for m in labels if m not in lookup]
+        if missing:
+            raise ValueError(f"marker(s) {missing} not in the data ({self.source or 'marker data'}); it has {self.labels}")
+        return np.array([lookup[m] for m in labels], dtype=np.int64)

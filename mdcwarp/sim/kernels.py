@@ -1,0 +1,245 @@
+"""The fused reconstruction step: goals, dynamics, prioritized control, recording, integration.
+
+One thread per trial runs ``nsteps`` control steps back to back (trials never interact, so no
+synchronisation is needed between steps), which removes launch overhead on the CPU and keeps
+all intermediate values in the trial's own scratch on a GPU.
+
+Time: step k of a trial is at tau = (k - settle_steps) * dt [s]; during the settle phase
+(tau < 0) the goals hold the first frame with zero velocity and acceleration. Frame f of the
+capture is recorded at the start of step settle_steps + f * spf (spf steps per capture period).
+"""
+
+from types import SimpleNamespace
+
+import warp as wp
+
+from ..control import kernels as CK
+from ..dynamics import kernels as DK
+
+__all__ = ["get", "STATUS_OK", "STATUS_DIVERGED", "STATUS_DONE", "STATUS_NAMES"]
+
+STATUS_OK = 0
+STATUS_DIVERGED = 1
+STATUS_DONE = 2
+STATUS_NAMES = {STATUS_OK: "ok", STATUS_DIVERGED: "diverged", STATUS_DONE: "ok"}
+
+_CACHE: dict = {}
+
+
+def get(scalar):
+    key = wp.types.type_repr(scalar)
+    if key not in _CACHE:
+        _CACHE[key] = _build(scalar)
+    return _CACHE[key]
+
+
+def _build(scalar):  # noqa: C901
+    D = DK.get(scalar)
+    C = CK.get(scalar)
+    vec3 = D.vec3
+    ModelArrays, Work, Tasks, CWork = D.ModelArrays, D.Work, C.Tasks, C.CWork
+    zero = scalar(0.0)
+    two = scalar(2.0)
+    three = scalar(3.0)
+    six = scalar(6.0)
+    nan = scalar(float("nan"))
+
+    @wp.struct
+    class Goals:
+        """Desired marker trajectories as cubic pieces between capture frames (D data items)."""
+
+        coef: wp.array4d(dtype=vec3)  # (D, F - 1, M, 4) coefficients c0..c3 of c0 + c1 s + c2 s^2 + c3 s^3, s [s]
+        valid: wp.array3d(dtype=wp.uint8)  # (D, F, M) 1 where the sample exists (after gap filling)
+        nframes: wp.array(dtype=wp.int32)  # (D,)
+        rate: wp.array(dtype=scalar)  # (D,) [Hz]
+        data_id: wp.array(dtype=wp.int32)  # (T,) data item of each trial
+
+    @wp.struct
+    class State:
+        q: wp.array2d(dtype=scalar)  # (T, n)
+        qd: wp.array2d(dtype=scalar)  # (T, n)
+        step: wp.array(dtype=wp.int32)  # (T,)
+        status: wp.array(dtype=wp.int32)  # (T,)
+        model_id: wp.array(dtype=wp.int32)  # (T,)
+
+    @wp.struct
+    class Record:
+        """Ring of C recorded frames (slot = frame % C), trial first."""
+
+        q: wp.array3d(dtype=scalar)  # (T, C, n)
+        qd: wp.array3d(dtype=scalar)  # (T, C, n)
+        tau: wp.array3d(dtype=scalar)  # (T, C, n) [N m | N]
+        dq: wp.array3d(dtype=scalar)  # (T, C, n) joint-error estimate Jbar_x Dx_x
+        x: wp.array3d(dtype=vec3)  # (T, C, M) tracked marker positions [m]
+        goal: wp.array3d(dtype=vec3)  # (T, C, M) desired marker positions [m] (NaN where missing)
+        level_err: wp.array3d(dtype=scalar)  # (T, C, L) RMS marker error per level [m]
+        cond: wp.array3d(dtype=scalar)  # (T, C, L) condition number of Lambda^-1 per level
+        bound: wp.array2d(dtype=scalar)  # (T, C) ||Jbar_x|| ||Dx_x||
+        rank: wp.array2d(dtype=wp.int32)  # (T, C) task rank taken by the marker levels
+        chunk: int  # C
+
+    @wp.struct
+    class Params:
+        dt: scalar  # [s] control step
+        spf: int  # control steps per capture frame
+        settle_steps: int
+        qd_limit: scalar  # [rad/s | m/s] |qd| above this flags the trial as diverged
+
+    @wp.func
+    def goal_at(g: Goals, d: int, m: int, tau: scalar):
+        """Desired position, velocity, acceleration of marker m at time tau, and whether it exists."""
+        F = g.nframes[d]
+        rate = g.rate[d]
+        fi = int(0)
+        s = zero
+        held = tau <= zero
+        if not held:
+            fi = int(wp.floor(tau * rate))
+            if fi > F - 2:
+                fi = F - 2
+            s = tau - scalar(fi) / rate
+        c0 = g.coef[d, fi, m, 0]
+        c1 = g.coef[d, fi, m, 1]
+        c2 = g.coef[d, fi, m, 2]
+        c3 = g.coef[d, fi, m, 3]
+        x = c0 + s * (c1 + s * (c2 + s * c3))
+        v = c1 + s * (two * c2 + three * s * c3)
+        a = two * c2 + six * s * c3
+        if held:
+            v = vec3(zero)
+            a = vec3(zero)
+        ok = g.valid[d, fi, m] != wp.uint8(0) and g.valid[d, fi + 1, m] != wp.uint8(0)
+        if held:
+            ok = g.valid[d, 0, m] != wp.uint8(0)
+        return x, v, a, ok
+
+    @wp.func
+    def marker_levels(mdl: ModelArrays, v: int, t: int, d: int, tau: scalar, slot: int,
+                      st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record):
+        """All marker levels of trial t in priority order (rows of missing markers drop out)."""
+        n = mdl.n
+        R = c.Jr.shape[1]
+        Lt = w.L[t]
+        Jr = c.Jr[t]
+        nl = tasks.n_levels[t]
+        for lev in range(nl):
+            s0 = tasks.level_start[t, lev]
+            s1 = tasks.level_start[t, lev + 1]
+            kp = tasks.kp[t, lev]
+            kv = tasks.kv[t, lev]
+            r = int(0)
+            e2 = zero
+            ne = int(0)
+            for s in range(s0, s1):
+                if r + 3 <= R:
+                    m = tasks.slot_marker[t, s]
+                    x, xd, xdd = D.marker_kinematics(mdl, v, t, m, w)
+                    xg, vg, ag, ok = goal_at(g, d, m, tau)
+                    if ok:
+                        D.marker_jacobian(mdl, t, m, x, w, Jr, r)
+                        D.whiten_rows3(mdl, Lt, mdl.marker_link[m], Jr, r)
+                        acc = C.servo(x, xd, xg, vg, ag, kp, kv, tasks.vmax)
+                        e = xg - x
+                        e2 += wp.dot(e, e)
+                        ne += 1
+                        for k in range(3):
+                            c.eacc[t, r + k] = acc[k] - xdd[k] - C.row_dot(Jr, r + k, c.z[t], n)
+                            c.epos[t, r + k] = e[k] - C.row_dot(Jr, r + k, c.zq[t], n)
+                        r += 3
+            cond, added = C.resolve_level(mdl, t, r, c, tasks)
+            if slot >= 0 and lev < rec.level_err.shape[2]:
+                rec.cond[t, slot, lev] = cond
+                if ne > 0:
+                    rec.level_err[t, slot, lev] = wp.sqrt(e2 / scalar(ne))
+                else:
+                    rec.level_err[t, slot, lev] = nan
+
+    @wp.func
+    def record(mdl: ModelArrays, v: int, t: int, d: int, tau: scalar, slot: int,
+               st: State, w: Work, c: CWork, g: Goals, rec: Record, torque: wp.array(dtype=scalar)):
+        n = mdl.n
+        rec.bound[t, slot] = C.error_estimate(mdl, t, w, c)
+        for i in range(n):
+            rec.q[t, slot, i] = st.q[t, i]
+            rec.qd[t, slot, i] = st.qd[t, i]
+            rec.tau[t, slot, i] = torque[i]
+            rec.dq[t, slot, i] = c.dq[t, i]
+        for m in range(mdl.nmarkers):
+            x = D.marker_position(mdl, v, t, m, w)
+            xg, vg, ag, ok = goal_at(g, d, m, tau)
+            rec.x[t, slot, m] = x
+            if ok:
+                rec.goal[t, slot, m] = xg
+            else:
+                rec.goal[t, slot, m] = vec3(nan)
+        rec.rank[t, slot] = c.nb[t]
+
+    @wp.func
+    def control(mdl: ModelArrays, v: int, t: int, d: int, tau: scalar, slot: int, use_posture: int,
+                st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record, torque: wp.array(dtype=scalar)):
+        """Dynamics terms, every level, posture: commanded qdd (c.qdd) and torque."""
+        D.forward_kinematics(mdl, v, t, st.q, st.qd, w)
+        D.rnea(mdl, v, t, st.qd, st.qd, 0, 1, w, w.bias)
+        D.crba(mdl, v, t, w)
+        D.ltdl(mdl, t, w)
+        C.begin(mdl, t, c)
+        if tasks.jl_on != 0:
+            C.joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks)
+        marker_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec)
+        if use_posture != 0:
+            C.posture(mdl, t, st.q, st.qd, w, c, tasks)
+        C.finish(mdl, t, w, c, torque)
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def step_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
+                    prm: Params, nsteps: int):
+        """Advance every trial by up to nsteps control steps (stops at its data's last frame)."""
+        t = wp.tid()
+        v = st.model_id[t]
+        d = g.data_id[t]
+        n = mdl.n
+        last = prm.settle_steps + (g.nframes[d] - 1) * prm.spf
+        for it in range(nsteps):
+            k = st.step[t]
+            if st.status[t] == 0 and k <= last:
+                tau = scalar(k - prm.settle_steps) * prm.dt
+                slot = int(-1)
+                kk = k - prm.settle_steps
+                if kk >= 0 and kk % prm.spf == 0:
+                    slot = (kk / prm.spf) % rec.chunk
+                gam = c.tmp[t]
+                control(mdl, v, t, d, tau, slot, 1, st, w, c, tasks, g, rec, gam)
+                if slot >= 0:
+                    record(mdl, v, t, d, tau, slot, st, w, c, g, rec, gam)
+                # the simulated model: forward dynamics of the commanded torque
+                qdd = c.qdd[t]
+                for i in range(n):
+                    qdd[i] = gam[i] - w.bias[t, i]
+                D.ltdl_solve(mdl, w.L[t], qdd)
+                bad = int(0)
+                for i in range(n):
+                    nqd = st.qd[t, i] + prm.dt * qdd[i]
+                    if not wp.isfinite(nqd) or wp.abs(nqd) > prm.qd_limit:
+                        bad = 1
+                if bad != 0:
+                    st.status[t] = 1  # frozen at the last finite state
+                else:
+                    for i in range(n):
+                        st.qd[t, i] = st.qd[t, i] + prm.dt * qdd[i]
+                        st.q[t, i] = st.q[t, i] + prm.dt * st.qd[t, i]
+                    st.step[t] = k + 1
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def controller_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
+                          tau_time: scalar, use_posture: int, qdd_out: wp.array2d(dtype=scalar),
+                          gamma_out: wp.array2d(dtype=scalar)):
+        """One controller evaluation without integration (for tests): commanded qdd and torque."""
+        t = wp.tid()
+        v = st.model_id[t]
+        d = g.data_id[t]
+        n = mdl.n
+        control(mdl, v, t, d, tau_time, 0, use_posture, st, w, c, tasks, g, rec, gamma_out[t])
+        for i in range(n):
+            qdd_out[t, i] = c.qdd[t, i]
+
+    return SimpleNamespace(**{k: v for k, v in locals().items() if not k.startswith("_")})

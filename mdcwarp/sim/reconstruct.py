@@ -1,0 +1,416 @@
+"""Batch assembly and the stepping loop of direct marker control.
+
+:class:`Reconstruction` takes model variants, marker data items and a list of :class:`Trial`
+(each names its model, its data and its task hierarchy with gains), uploads everything once, and
+runs all trials in parallel: one kernel launch advances every trial by a whole chunk of capture
+frames (trials are independent, so no per-step synchronisation and no per-step Python work).
+Recorded frames come back chunk by chunk (memory on the device is bounded by the chunk size).
+
+Start-up: the model starts in its nominal posture with the floating root translated so that the
+centroid of the controlled markers matches the first frame; a settle phase (``SimSettings.settle``
+seconds, goals held at the first frame with zero velocity) then brings it onto the data before
+t = 0. No inverse kinematics is involved.
+"""
+
+from __future__ import annotations
+
+import logging
+import time as _time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import warp as wp
+
+from .._warp import init, np_dtype, resolve_device, scalar_type
+from ..control.tasks import ControllerSettings, TaskSpec, pack_tasks
+from ..data.markerdata import MarkerData
+from ..data.trajectory import spline_goals
+from ..dynamics import kernels as DK
+from ..dynamics.batch import alloc, alloc_work, check_same_topology, upload_models
+from ..model.human import Model
+from . import kernels as SK
+
+__all__ = ["Trial", "SimSettings", "Result", "Reconstruction", "reconstruct"]
+
+log = logging.getLogger("mdcwarp")
+
+
+@dataclass
+class Trial:
+    """One trial of a batch: which model variant, which data item, which hierarchy and gains.
+    ``params`` holds the sweep coordinates of the trial (written to the results)."""
+
+    tasks: TaskSpec = field(default_factory=TaskSpec)
+    model: int = 0
+    data: int = 0
+    params: dict = field(default_factory=dict)
+
+
+@dataclass
+class SimSettings:
+    """Stepping settings.
+
+    Attributes:
+        dt: target control step [s]; the step used divides the capture period exactly
+            (1/60 s -> 17 steps of 0.980 ms for dt = 1 ms).
+        settle: settle phase before t = 0 [s].
+        chunk: capture frames recorded per launch (device memory for records scales with it).
+        qd_limit: a joint speed above this [rad/s or m/s] (or a NaN) flags the trial as diverged.
+        cutoff_hz: low-pass cut-off for the goal trajectories (None: interpolate the samples).
+        max_gap: gaps up to this long [s] are spline-filled; longer ones drop their task rows.
+        gravity: [m/s^2].
+    """
+
+    dt: float = 1e-3
+    settle: float = 1.0
+    chunk: int = 256
+    qd_limit: float = 100.0
+    cutoff_hz: float | None = None
+    max_gap: float = 0.1
+    gravity: float = 9.81
+
+
+@dataclass
+class Result:
+    """Recorded reconstruction, trial axis first (T trials, F frames, n DoFs, M markers, L levels).
+
+    q, qd, torque, dq: (T, F, n) [rad | m, rad/s | m/s, N m | N, rad | m]; marker_tracked,
+    marker_goal: (T, F, M, 3) [m]; marker_error: (T, F, M) [m]; level_error, level_cond: (T, F, L);
+    dq_bound, dq_max, dq_min: (T, F); rank: (T, F); status: (T,) strings; q_true: (T, F, n) or None;
+    controlled: (T, M) level of each marker (0 = not controlled, 1 = highest).
+    """
+
+    time: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    torque: np.ndarray
+    dq: np.ndarray
+    marker_tracked: np.ndarray
+    marker_goal: np.ndarray
+    marker_error: np.ndarray
+    level_error: np.ndarray
+    level_cond: np.ndarray
+    dq_bound: np.ndarray
+    dq_max: np.ndarray
+    dq_min: np.ndarray
+    rank: np.ndarray
+    status: list
+    controlled: np.ndarray
+    dof_names: list
+    marker_names: list
+    trials: list
+    q_true: np.ndarray | None = None
+    info: dict = field(default_factory=dict)
+
+    def rms_error(self, t0: float = 0.5, markers=None) -> np.ndarray:
+        """(T, M) RMS marker error [m] over frames with time >= t0 (NaN-aware)."""
+        sel = self.time >= t0
+        e = self.marker_error[:, sel]
+        if markers is not None:
+            e = e[..., [self.marker_names.index(m) for m in markers]]
+        with np.errstate(invalid="ignore"), _quiet():
+            return np.sqrt(np.nanmean(e * e, axis=1))
+
+
+class _quiet:
+    def __enter__(self):
+        import warnings
+
+        self._w = warnings.catch_warnings()
+        self._w.__enter__()
+        warnings.simplefilter("ignore", RuntimeWarning)
+
+    def __exit__(self, *a):
+        self._w.__exit__(*a)
+
+
+class Reconstruction:
+    """A batch of direct-marker-control trials ready to run on one device.
+
+    Args:
+        models: model variants (same skeleton and marker set).
+        data: marker data items (same capture rate); their labels are matched to model markers.
+        trials: the trial list (T trials).
+        controller: :class:`ControllerSettings`; sim: :class:`SimSettings`.
+        device: 'cpu', 'cuda:N' or 'auto'; dtype: 'float32' or 'float64'.
+    """
+
+    def __init__(self, models: Model | Sequence[Model], data: MarkerData | Sequence[MarkerData],
+                 trials: Sequence[Trial] | None = None, controller: ControllerSettings | None = None,
+                 sim: SimSettings | None = None, device: str = "auto", dtype: str = "float32"):
+        init()
+        self.models = [models] if isinstance(models, Model) else list(models)
+        self.data = [data] if isinstance(data, MarkerData) else list(data)
+        self.trials = list(trials) if trials is not None else [Trial()]
+        self.ctrl = controller or ControllerSettings()
+        self.sim = sim or SimSettings()
+        self.device = resolve_device(device)
+        self.scalar = scalar_type(dtype)
+        self.dtype = np_dtype(self.scalar)
+        check_same_topology(self.models)
+        self._validate()
+        self._build()
+
+    # ------------------------------------------------------------------ validation
+    def _validate(self):
+        if not self.trials:
+            raise ValueError("no trials to run")
+        m0 = self.models[0]
+        rates = {d.rate for d in self.data}
+        if len(rates) != 1:
+            raise ValueError(f"all data items of a batch need one capture rate, got {sorted(rates)} Hz: resample or split the batch")
+        s = self.sim
+        if not (s.dt > 0 and np.isfinite(s.dt)):
+            raise ValueError(f"sim.dt must be a positive step [s], got {s.dt!r}")
+        if s.settle < 0:
+            raise ValueError(f"sim.settle must be >= 0 [s], got {s.settle!r}")
+        if s.chunk < 1:
+            raise ValueError(f"sim.chunk must be >= 1 frame, got {s.chunk!r}")
+        c = self.ctrl
+        for name in ("vmax", "sr_eps", "sr_damp", "jl_margin", "jl_kp", "jl_kv"):
+            v = getattr(c, name)
+            if not np.isfinite(v) or v < 0 or (name == "vmax" and v == 0):
+                raise ValueError(f"controller.{name}={v!r} must be finite and {'> 0' if name == 'vmax' else '>= 0'}")
+        for i, tr in enumerate(self.trials):
+            if not 0 <= tr.model < len(self.models):
+                raise ValueError(f"trial {i}: model index {tr.model} out of range ({len(self.models)} variant(s))")
+            if not 0 <= tr.data < len(self.data):
+                raise ValueError(f"trial {i}: data index {tr.data} out of range ({len(self.data)} item(s))")
+            d = self.data[tr.data]
+            both = [m for m in d.labels if m in set(m0.marker_names)]
+            try:
+                tr.tasks.validate(both, where=f"data item {tr.data} ({d.source or 'marker data'})" + ("" if set(d.labels) <= set(m0.marker_names) else " or the model"))
+            except ValueError as e:
+                raise ValueError(f"trial {i}: {e}") from None
+
+    # ------------------------------------------------------------------ device arrays
+    def _build(self):
+        ns = SK.get(self.scalar)
+        self.ns = ns
+        dev = self.device
+        m0 = self.models[0]
+        T = len(self.trials)
+        n = m0.n
+        M = m0.nmarkers
+        self.T, self.n, self.M = T, n, M
+        rate = self.data[0].rate
+        self.spf = max(1, int(round(1.0 / (rate * self.sim.dt))))
+        self.dt = 1.0 / (rate * self.spf)
+        self.settle_steps = int(round(self.sim.settle / self.dt))
+        self.nframes = max(d.nframes for d in self.data)
+        dns = DK.get(self.scalar)
+        self.mdl = upload_models(dns, self.models, dev, self.sim.gravity)
+        self.work = alloc_work(dns, T, n, dev)
+
+        packed = pack_tasks([tr.tasks for tr in self.trials], m0.marker_names)
+        self.packed = packed
+        L = packed["L"]
+        self.L = L
+        R = 3 * packed["widest"]
+        if self.ctrl.joint_limits:
+            R = max(R, n)
+        if self.ctrl.max_rows:
+            R = max(R, int(self.ctrl.max_rows))
+        s = self.scalar
+        tk = ns.Tasks()
+        tk.slot_marker = wp.array(packed["slot_marker"], dtype=wp.int32, device=dev)
+        tk.level_start = wp.array(packed["level_start"], dtype=wp.int32, device=dev)
+        tk.n_levels = wp.array(packed["n_levels"], dtype=wp.int32, device=dev)
+        tk.kp = wp.array(packed["kp"].astype(self.dtype), dtype=s, device=dev)
+        tk.kv = wp.array(packed["kv"].astype(self.dtype), dtype=s, device=dev)
+        tk.post_kp = wp.array(packed["post_kp"].astype(self.dtype), dtype=s, device=dev)
+        tk.post_kv = wp.array(packed["post_kv"].astype(self.dtype), dtype=s, device=dev)
+        root = m0.root_dofs
+        tk.post_mask = wp.array((~root).astype(self.dtype), dtype=s, device=dev)
+        tk.q_nominal = wp.array(np.zeros((1, n), self.dtype), dtype=s, device=dev)
+        c = self.ctrl
+        tk.vmax, tk.sr_eps, tk.sr_damp = s(c.vmax), s(c.sr_eps), s(c.sr_damp)
+        tk.jl_on, tk.jl_margin, tk.jl_kp, tk.jl_kv = int(c.joint_limits), s(c.jl_margin), s(c.jl_kp), s(c.jl_kv)
+        self.tasks = tk
+
+        cw = ns.CWork()
+        cw.Jr = alloc((T, R, n), s, dev)
+        cw.U = alloc((T, n, n), s, dev)
+        cw.sig = alloc((T, n), s, dev)
+        cw.G = alloc((T, R, R), s, dev)
+        cw.V = alloc((T, R, R), s, dev)
+        cw.eacc = alloc((T, R), s, dev)
+        cw.epos = alloc((T, R), s, dev)
+        for name in ("z", "zq", "qdd", "dq", "tmp", "tmp2"):
+            setattr(cw, name, alloc((T, n), s, dev))
+        cw.nb = wp.zeros(T, dtype=wp.int32, device=dev)
+        cw.dx2 = alloc((T,), s, dev)
+        self.cwork = cw
+
+        # goals: every data item splined onto the model's marker list
+        F = self.nframes
+        coef = np.zeros((len(self.data), F - 1, M, 4, 3), self.dtype)
+        valid = np.zeros((len(self.data), F, M), np.uint8)
+        for i, d in enumerate(self.data):
+            cf, v = spline_goals(d, m0.marker_names, self.sim.cutoff_hz, self.sim.max_gap)
+            coef[i, : d.nframes - 1] = cf
+            valid[i, : d.nframes] = v
+        self.goal_valid = valid.astype(bool)
+        g = ns.Goals()
+        g.coef = wp.array(coef, dtype=ns.vec3, device=dev)
+        g.valid = wp.array(valid, dtype=wp.uint8, device=dev)
+        g.nframes = wp.array(np.array([d.nframes for d in self.data], np.int32), dtype=wp.int32, device=dev)
+        g.rate = wp.array(np.full(len(self.data), rate, self.dtype), dtype=s, device=dev)
+        g.data_id = wp.array(np.array([tr.data for tr in self.trials], np.int32), dtype=wp.int32, device=dev)
+        self.goals = g
+        self._coef0 = coef[:, 0, :, 0, :]  # (D, M, 3) first-frame positions
+
+        C = min(self.sim.chunk, F)
+        rec = ns.Record()
+        rec.q = alloc((T, C, n), s, dev)
+        rec.qd = alloc((T, C, n), s, dev)
+        rec.tau = alloc((T, C, n), s, dev)
+        rec.dq = alloc((T, C, n), s, dev)
+        rec.x = alloc((T, C, M), ns.vec3, dev)
+        rec.goal = alloc((T, C, M), ns.vec3, dev)
+        rec.level_err = alloc((T, C, max(L, 1)), s, dev)
+        rec.cond = alloc((T, C, max(L, 1)), s, dev)
+        rec.bound = alloc((T, C), s, dev)
+        rec.rank = alloc((T, C), wp.int32, dev)
+        rec.chunk = C
+        self.rec = rec
+        self.C = C
+
+        prm = ns.Params()
+        prm.dt = s(self.dt)
+        prm.spf = self.spf
+        prm.settle_steps = self.settle_steps
+        prm.qd_limit = s(self.sim.qd_limit)
+        self.prm = prm
+
+        st = ns.State()
+        st.q = alloc((T, n), s, dev)
+        st.qd = alloc((T, n), s, dev)
+        st.step = wp.zeros(T, dtype=wp.int32, device=dev)
+        st.status = wp.zeros(T, dtype=wp.int32, device=dev)
+        st.model_id = wp.array(np.array([tr.model for tr in self.trials], np.int32), dtype=wp.int32, device=dev)
+        self.state = st
+        self.reset()
+
+    def initial_q(self) -> np.ndarray:
+        """(T, n) start posture: nominal, floating root shifted onto the controlled markers' centroid."""
+        m0 = self.models[0]
+        q = np.zeros((self.T, m0.n))
+        if m0.root != "floating":
+            return q
+        from ..dynamics.batch import Dynamics
+
+        dyn = Dynamics(self.models, trials=len(self.models), dtype="float64", device="cpu")
+        x0 = dyn.marker_positions(np.zeros((len(self.models), m0.n)))  # (V, M, 3)
+        for t, tr in enumerate(self.trials):
+            idx = [m0.marker_names.index(m) for lev in tr.tasks.levels for m in lev]
+            ok = [i for i in idx if self.goal_valid[tr.data, 0, i]]
+            if ok:
+                shift = self._coef0[tr.data, ok].mean(axis=0) - x0[tr.model, ok].mean(axis=0)
+                q[t, :3] = shift
+        return q
+
+    def reset(self, q0: np.ndarray | None = None):
+        """Put every trial back at its start posture, step 0, status ok."""
+        q0 = self.initial_q() if q0 is None else np.asarray(q0, float)
+        self.state.q.assign(q0.astype(self.dtype))
+        self.state.qd.zero_()
+        self.state.step.zero_()
+        self.state.status.zero_()
+
+    # ------------------------------------------------------------------ running
+    def run(self, progress: bool = True, sink: Callable[[int, int, dict], None] | None = None) -> Result:
+        """Run every trial to the end of its data. Returns the :class:`Result` (frames kept in host
+        memory); ``sink(f0, f1, arrays)``, if given, also receives each chunk as it arrives."""
+        T, n, M, L, F, C = self.T, self.n, self.M, max(self.L, 1), self.nframes, self.C
+        dt = self.dtype
+        out = dict(
+            q=np.full((T, F, n), np.nan, dt), qd=np.full((T, F, n), np.nan, dt), torque=np.full((T, F, n), np.nan, dt),
+            dq=np.full((T, F, n), np.nan, dt), marker_tracked=np.full((T, F, M, 3), np.nan, dt),
+            marker_goal=np.full((T, F, M, 3), np.nan, dt), level_error=np.full((T, F, L), np.nan, dt),
+            level_cond=np.full((T, F, L), np.nan, dt), dq_bound=np.full((T, F), np.nan, dt), rank=np.zeros((T, F), np.int32),
+        )
+        dev = self.device
+        args = [self.mdl, self.state, self.work, self.cwork, self.tasks, self.goals, self.rec, self.prm]
+        t_compile = _time.perf_counter()
+        wp.load_module(self.ns.step_kernel.module, device=dev)  # compile (or load from the cache) first
+        t_compile = _time.perf_counter() - t_compile
+        t_start = _time.perf_counter()
+        if self.settle_steps:
+            wp.launch(self.ns.step_kernel, dim=T, inputs=args + [self.settle_steps], device=dev)
+        nchunks = (F + C - 1) // C
+        rec_fields = [("q", "q"), ("qd", "qd"), ("tau", "torque"), ("dq", "dq"), ("x", "marker_tracked"),
+                      ("goal", "marker_goal"), ("level_err", "level_error"), ("cond", "level_cond"),
+                      ("bound", "dq_bound"), ("rank", "rank")]
+        for ci in range(nchunks):
+            f0, f1 = ci * C, min(F, (ci + 1) * C)
+            for name, _ in rec_fields:
+                a = getattr(self.rec, name)
+                a.fill_(0 if name == "rank" else float("nan"))
+            wp.launch(self.ns.step_kernel, dim=T, inputs=args + [C * self.spf], device=dev)
+            chunk = {}
+            for name, key in rec_fields:
+                a = getattr(self.rec, name).numpy()[:, : f1 - f0]
+                out[key][:, f0:f1] = a
+                chunk[key] = a
+            if sink is not None:
+                sink(f0, f1, chunk)
+            if progress:
+                el = _time.perf_counter() - t_start
+                rate = f1 / max(el, 1e-9)
+                log.info("frames %d/%d (%.0f%%) of %d trial(s): %.0f frames/s, %.1f s elapsed, ETA %.1f s",
+                         f1, F, 100.0 * f1 / F, T, rate, el, (F - f1) / max(rate, 1e-9))
+        wall = _time.perf_counter() - t_start
+        status_code = self.state.status.numpy()
+        res = self._result(out, status_code, wall)
+        res.info["compile_time"] = t_compile
+        return res
+
+    def _result(self, out: dict, status_code: np.ndarray, wall: float) -> Result:
+        m0 = self.models[0]
+        F = self.nframes
+        with np.errstate(invalid="ignore"):
+            err = np.linalg.norm(out["marker_tracked"] - out["marker_goal"], axis=-1)
+            dqm = out["dq"]
+            dq_max = np.where(np.all(np.isnan(dqm), -1), np.nan, np.nanmax(np.where(np.isnan(dqm), -np.inf, dqm), -1))
+            dq_min = np.where(np.all(np.isnan(dqm), -1), np.nan, np.nanmin(np.where(np.isnan(dqm), np.inf, dqm), -1))
+        controlled = np.zeros((self.T, self.M), np.int32)
+        for t, tr in enumerate(self.trials):
+            for k, lev in enumerate(tr.tasks.levels, 1):
+                for m in lev:
+                    controlled[t, m0.marker_names.index(m)] = k
+        q_true = None
+        if any(d.q_true is not None for d in self.data):
+            q_true = np.full((self.T, F, m0.n), np.nan)
+            for t, tr in enumerate(self.trials):
+                d = self.data[tr.data]
+                if d.q_true is not None and d.dof_names == m0.dof_names:
+                    q_true[t, : d.nframes] = d.q_true
+        status = [SK.STATUS_NAMES.get(int(s), "unknown") for s in status_code]
+        steps = self.settle_steps + (F - 1) * self.spf + 1
+        info = dict(wall_time=wall, dt=self.dt, steps_per_frame=self.spf, settle_steps=self.settle_steps, steps=steps,
+                    device=self.device, dtype=np.dtype(self.dtype).name, trials=self.T,
+                    seconds_per_trial_step=wall / (steps * self.T), realtime_factor=(F - 1) / self.data[0].rate / wall)
+        return Result(time=np.arange(F) / self.data[0].rate, dq_max=dq_max, dq_min=dq_min, marker_error=err,
+                      status=status, controlled=controlled, dof_names=list(m0.dof_names),
+                      marker_names=list(m0.marker_names), trials=self.trials, q_true=q_true, info=info, **out)
+
+    def evaluate_controller(self, q, qd, time: float, posture: bool = True):
+        """One controller evaluation at state (q, qd) (T, n) and data time [s], without stepping.
+        Returns (qdd (T, n), torque (T, n)) as float64 numpy arrays."""
+        self.state.q.assign(np.asarray(q, self.dtype))
+        self.state.qd.assign(np.asarray(qd, self.dtype))
+        qdd = alloc((self.T, self.n), self.scalar, self.device)
+        gam = alloc((self.T, self.n), self.scalar, self.device)
+        wp.launch(self.ns.controller_kernel, dim=self.T,
+                  inputs=[self.mdl, self.state, self.work, self.cwork, self.tasks, self.goals, self.rec,
+                          self.scalar(time), int(posture), qdd, gam], device=self.device)
+        return qdd.numpy().astype(np.float64), gam.numpy().astype(np.float64)
+
+
+def reconstruct(model: Model, data: MarkerData, tasks: TaskSpec | None = None, **kw) -> Result:
+    """Reconstruct one trial (convenience wrapper of :class:`Reconstruction`)."""
+    progress = kw.pop("progress", False)
+    rec = Reconstruction(model, data, [Trial(tasks or TaskSpec())], **kw)
+    return rec.run(progress=progress)
