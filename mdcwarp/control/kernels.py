@@ -11,11 +11,15 @@ j~ = D^-1/2 L^-T j^T (computed along the marker's ancestor path only), Lambda^-1
 the dynamically consistent null space of the higher levels is the orthogonal complement of an
 orthonormal basis U~ (in joint space u = L^-1 D^-1/2 u~ is A-orthonormal, N_{<k} = I - U U^T A).
 
-Per level: project the rows off U~ (prioritized Jacobian J_{k|<k}), form
-Lambda^-1_{k|<k} = J~ J~^T, eigen-decompose it (cyclic Jacobi), drop eigenvalues below ``sr_eps``
-times the level's largest raw Lambda^-1 diagonal (singularity robust: rank loss never blows up),
-optionally damp the others (sigma / (sigma^2 + lambda^2)), add one basis vector per kept
-eigenvector, and add the level's share of z. The condition number of Lambda^-1 is reported.
+Per level: project the rows off U~ (prioritized Jacobian J_{k|<k}); a pivoted modified
+Gram-Schmidt (rank revealing, cost r k n) gives the level's new orthonormal directions and the
+coefficients R of its rows on them, so Lambda^-1_{k|<k} = R^T R; rows whose residual is below
+``sr_eps`` times the level's largest raw Lambda^-1 diagonal add nothing (singularity robust: rank
+loss, coincident or missing markers never blow up). The level's share of z is the damped
+least-squares solution U~ (R R^T + lambda^2 I)^-1 R e (lambda = ``sr_damp`` x that diagonal; 0
+gives the exact dynamically consistent inverse, and the least-squares one for overdetermined
+levels). On recorded frames the eigenvalues of R R^T (Jacobi) give the condition number of the
+kept part of Lambda^-1, reported per level.
 
 The same pass propagates the marker position errors through the hierarchy, which gives the
 joint-error estimate of eq. 14-17, dq = Jbar_x Dx_x (Jbar_x the stacked dynamically consistent
@@ -80,9 +84,15 @@ def _build(scalar):  # noqa: C901
 
         Jr: wp.array3d(dtype=scalar)  # (T, R, n) whitened rows of the level, projected in place
         U: wp.array3d(dtype=scalar)  # (T, n, n) orthonormal basis of the higher levels (whitened)
-        sig: wp.array2d(dtype=scalar)  # (T, n) eigenvalue that produced each basis vector
-        G: wp.array3d(dtype=scalar)  # (T, R, R) Lambda^-1 of the level, diagonalised in place
-        V: wp.array3d(dtype=scalar)  # (T, R, R) its eigenvectors
+        lev_start: wp.array2d(dtype=wp.int32)  # (T, n + 1) first basis vector of the level of each basis vector
+        Minv: wp.array3d(dtype=scalar)  # (T, n, n) block-diagonal (R R^T)^-1 of each level (recorded frames)
+        Rc: wp.array3d(dtype=scalar)  # (T, R, R) coefficients of the level's rows on its new basis vectors
+        rn: wp.array2d(dtype=scalar)  # (T, R) residual norms^2 of the rows during pivoting
+        G: wp.array3d(dtype=scalar)  # (T, R, R) R R^T (kept part of Lambda^-1 of the level)
+        E: wp.array3d(dtype=scalar)  # (T, R, R) its Cholesky factor / eigenvalue workspace
+        V: wp.array3d(dtype=scalar)  # (T, R, R) damped factor / eigenvectors
+        ya: wp.array2d(dtype=scalar)  # (T, R) least-squares right-hand side / solution (accelerations)
+        yp: wp.array2d(dtype=scalar)  # (T, R) same for the position errors
         eacc: wp.array2d(dtype=scalar)  # (T, R) xdd* - Jdot qdot - J qdd
         epos: wp.array2d(dtype=scalar)  # (T, R) marker error not explained by higher levels [m]
         z: wp.array2d(dtype=scalar)  # (T, n) whitened commanded acceleration
@@ -91,6 +101,7 @@ def _build(scalar):  # noqa: C901
         dq: wp.array2d(dtype=scalar)  # (T, n) joint-error estimate Jbar_x Dx_x (joint space)
         tmp: wp.array2d(dtype=scalar)  # (T, n)
         tmp2: wp.array2d(dtype=scalar)  # (T, n)
+        Bw: wp.array3d(dtype=scalar)  # (T, R, n) unwhitened basis vectors of one level (recorded frames)
         nb: wp.array(dtype=wp.int32)  # (T,) basis size (rank taken by the tasks)
         dx2: wp.array(dtype=scalar)  # (T,) ||Dx_x||^2 [m^2]
 
@@ -156,73 +167,161 @@ def _build(scalar):  # noqa: C901
         c.dx2[t] = zero
 
     @wp.func
-    def resolve_level(mdl: ModelArrays, t: int, r: int, c: CWork, tasks: Tasks):
+    def cholesky(M: wp.array2d(dtype=scalar), Lc: wp.array2d(dtype=scalar), k: int, lam2: scalar):
+        """Lower Cholesky factor of M + lam2 I (k x k) into Lc."""
+        for j in range(k):
+            s = M[j, j] + lam2
+            for p in range(j):
+                s -= Lc[j, p] * Lc[j, p]
+            d = wp.sqrt(wp.max(s, tiny))
+            Lc[j, j] = d
+            for i in range(j + 1, k):
+                s2 = M[i, j]
+                for p in range(j):
+                    s2 -= Lc[i, p] * Lc[j, p]
+                Lc[i, j] = s2 / d
+
+    @wp.func
+    def cho_solve(Lc: wp.array2d(dtype=scalar), k: int, x: wp.array(dtype=scalar)):
+        """Solve (Lc Lc^T) y = x in place (k entries)."""
+        for i in range(k):
+            s = x[i]
+            for p in range(i):
+                s -= Lc[i, p] * x[p]
+            x[i] = s / Lc[i, i]
+        for ii in range(k):
+            i = k - 1 - ii
+            s = x[i]
+            for p in range(i + 1, k):
+                s -= Lc[p, i] * x[p]
+            x[i] = s / Lc[i, i]
+
+    @wp.func
+    def resolve_level(mdl: ModelArrays, t: int, r: int, c: CWork, tasks: Tasks, report: int):
         """Resolve one level whose r whitened rows, eacc and epos are in place.
-        Returns (condition number of Lambda^-1_{k|<k}, rank added)."""
+
+        Rank-revealing step: modified Gram-Schmidt with pivoting on the rows projected off the
+        higher levels gives k orthonormal basis vectors u~ and the coefficients R (k x r) of the
+        rows on them (J~_{k|<k} = R^T U~^T); rows whose residual falls below sr_eps x the level's
+        largest raw Lambda^-1 diagonal add no direction. The level's share of z is the damped
+        least-squares solution U~ (R R^T + lambda^2)^-1 R e. Returns (condition number of the kept
+        part of Lambda^-1_{k|<k} (only when ``report``), rank added)."""
         n = mdl.n
+        r_all = r
         Jr = c.Jr[t]
         U = c.U[t]
+        rn = c.rn[t]
         ref = zero
         for a in range(r):
             ref = wp.max(ref, dot_rows(Jr[a], Jr[a], n))
-        nb = c.nb[t]
-        for b in range(nb):
+        nb0 = c.nb[t]
+        if nb0 >= n:  # the higher levels already took every direction: nothing is left for this one
+            r = 0
+        for b in range(nb0):
             Ub = U[b]
             for a in range(r):
                 cf = dot_rows(Jr[a], Ub, n)
                 if cf != zero:
                     for i in range(n):
                         Jr[a, i] = Jr[a, i] - cf * Ub[i]
-        G = c.G[t]
-        Vm = c.V[t]
         for a in range(r):
-            for b2 in range(a, r):
-                g = dot_rows(Jr[a], Jr[b2], n)
-                G[a, b2] = g
-                G[b2, a] = g
-        jacobi_eig(G, Vm, r, 20)
-        cut = tasks.sr_eps * ref
-        lam2 = tasks.sr_damp * ref
-        lam2 = lam2 * lam2
-        smax = zero
-        smin = scalar(1e30)
-        added = int(0)
-        z = c.z[t]
-        zq = c.zq[t]
-        for i in range(r):
-            sig = G[i, i]
-            smax = wp.max(smax, sig)
-            smin = wp.min(smin, sig)
-            if sig > cut and sig > tiny and nb < n:
-                sq = wp.sqrt(sig)
-                ve = zero
-                vp = zero
+            rn[a] = dot_rows(Jr[a], Jr[a], n)
+        cut = wp.max(tasks.sr_eps * ref, tiny)
+        Rc = c.Rc[t]
+        k = int(0)
+        for it in range(r):
+            p = int(-1)
+            best = cut
+            for a in range(r):
+                if rn[a] > best:
+                    best = rn[a]
+                    p = a
+            if p >= 0 and nb0 + k < n:
+                sq = wp.sqrt(dot_rows(Jr[p], Jr[p], n))  # exact norm of the pivot (rn is downdated)
+                Un = U[nb0 + k]
+                for i in range(n):
+                    Un[i] = Jr[p, i] / sq
                 for a in range(r):
-                    ve += Vm[a, i] * c.eacc[t, a]
-                    vp += Vm[a, i] * c.epos[t, a]
-                ga = ve * sig / (sig * sig + lam2)  # exact (lam = 0): ve / sig
-                gp = vp / sig
-                Un = U[nb]
-                for k in range(n):
+                    if a == p:
+                        Rc[k, a] = sq
+                        rn[a] = zero
+                        for i in range(n):
+                            Jr[a, i] = zero
+                    elif rn[a] > zero:
+                        cf = dot_rows(Jr[a], Un, n)
+                        Rc[k, a] = cf
+                        for i in range(n):
+                            Jr[a, i] = Jr[a, i] - cf * Un[i]
+                        rn[a] = rn[a] - cf * cf
+                    else:
+                        Rc[k, a] = zero
+                k += 1
+        cond = zero
+        if k > 0:
+            G = c.G[t]
+            E = c.E[t]
+            Vm = c.V[t]
+            for i in range(k):
+                for j in range(i, k):
                     s = zero
                     for a in range(r):
-                        s += Jr[a, k] * Vm[a, i]
-                    # s = sqrt(sig) u~ ; z += u~ ve / sqrt(sig) = s ve / sig
-                    Un[k] = s / sq
-                    z[k] = z[k] + s * ga
-                    zq[k] = zq[k] + s * gp
-                c.sig[t, nb] = sig
-                nb += 1
-                added += 1
-        c.nb[t] = nb
+                        s += Rc[i, a] * Rc[j, a]
+                    G[i, j] = s
+                    G[j, i] = s
+            ya = c.ya[t]
+            yp = c.yp[t]
+            for i in range(k):
+                sa = zero
+                sp = zero
+                for a in range(r):
+                    sa += Rc[i, a] * c.eacc[t, a]
+                    sp += Rc[i, a] * c.epos[t, a]
+                ya[i] = sa
+                yp[i] = sp
+            cholesky(G, E, k, zero)
+            cho_solve(E, k, yp)
+            lam = tasks.sr_damp * ref
+            if lam > zero:
+                cholesky(G, Vm, k, lam * lam)
+                cho_solve(Vm, k, ya)
+            else:
+                cho_solve(E, k, ya)
+            z = c.z[t]
+            zq = c.zq[t]
+            for i in range(k):
+                Ui = U[nb0 + i]
+                for j in range(n):
+                    z[j] = z[j] + ya[i] * Ui[j]
+                    zq[j] = zq[j] + yp[i] * Ui[j]
+            c.lev_start[t, nb0 + k] = nb0 + k
+            for i in range(k):
+                c.lev_start[t, nb0 + i] = nb0
+            if report != 0:
+                # (R R^T)^-1 block for the joint-error bound, then the eigenvalues of R R^T
+                Mi = c.Minv[t]
+                for j in range(k):
+                    for i in range(k):
+                        ya[i] = zero
+                    ya[j] = one
+                    cho_solve(E, k, ya)
+                    for i in range(k):
+                        Mi[nb0 + i, nb0 + j] = ya[i]
+                for i in range(k):
+                    for j in range(k):
+                        E[i, j] = G[i, j]
+                jacobi_eig(E, Vm, k, 20)
+                smax = zero
+                smin = scalar(1e30)
+                for i in range(k):
+                    smax = wp.max(smax, E[i, i])
+                    smin = wp.min(smin, E[i, i])
+                cond = smax / wp.max(smin, smax * scalar(1e-16))
+        c.nb[t] = nb0 + k
         ep2 = zero
-        for a in range(r):
+        for a in range(r_all):
             ep2 += c.epos[t, a] * c.epos[t, a]
         c.dx2[t] = c.dx2[t] + ep2
-        cond = zero
-        if smax > tiny:
-            cond = smax / wp.max(smin, smax * scalar(1e-16))
-        return cond, added
+        return cond, k
 
     @wp.func
     def row_dot(Jr: wp.array2d(dtype=scalar), a: int, x: wp.array(dtype=scalar), n: int):
@@ -259,7 +358,7 @@ def _build(scalar):  # noqa: C901
                 c.epos[t, r] = zero
                 r += 1
         if r > 0:
-            resolve_level(mdl, t, r, c, tasks)
+            resolve_level(mdl, t, r, c, tasks, 0)
 
     @wp.func
     def posture(mdl: ModelArrays, t: int, q: wp.array2d(dtype=scalar), qd: wp.array2d(dtype=scalar),
@@ -293,15 +392,26 @@ def _build(scalar):  # noqa: C901
 
     @wp.func
     def error_estimate(mdl: ModelArrays, t: int, w: Work, c: CWork):
-        """dq = Jbar_x Dx_x (into c.dq) and the bound ||Jbar_x||_F ||Dx_x||."""
+        """dq = Jbar_x Dx_x (into c.dq) and the bound ||Jbar_x||_F ||Dx_x||, where per level
+        ||Jbar||_F^2 = trace((B U)^T (B U) (R R^T)^-1) with B = L^-1 D^-1/2 (needs report = 1)."""
         Lt = w.L[t]
+        n = mdl.n
         D.unwhiten(mdl, Lt, c.zq[t], c.dq[t])
+        nb = c.nb[t]
         jb2 = zero
-        u = c.tmp2[t]
-        for b in range(c.nb[t]):
-            D.unwhiten(mdl, Lt, c.U[t, b], u)
-            jb2 += dot_rows(u, u, mdl.n) / c.sig[t, b]
-        return wp.sqrt(jb2) * wp.sqrt(c.dx2[t])
+        b = int(0)
+        while b < nb:
+            s0 = c.lev_start[t, b]
+            k = int(0)
+            while b + k < nb and c.lev_start[t, b + k] == s0:
+                k += 1
+            for i in range(k):
+                D.unwhiten(mdl, Lt, c.U[t, s0 + i], c.Bw[t, i])
+            for i in range(k):
+                for j in range(k):
+                    jb2 += dot_rows(c.Bw[t, i], c.Bw[t, j], n) * c.Minv[t, s0 + i, s0 + j]
+            b = b + k
+        return wp.sqrt(wp.max(jb2, zero)) * wp.sqrt(c.dx2[t])
 
     @wp.func
     def servo(x: vec3, xd: vec3, xg: vec3, vg: vec3, ag: vec3, kp: scalar, kv: scalar, vmax: scalar):

@@ -79,7 +79,7 @@ class ControllerSettings:
     """
 
     vmax: float = 1.0
-    sr_eps: float = 1e-6
+    sr_eps: float = 1e-5
     sr_damp: float = 1e-4
     joint_limits: bool = False
     jl_margin: float = 0.02

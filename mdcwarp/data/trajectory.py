@@ -70,8 +70,8 @@ def spline_goals(data: MarkerData, labels: list[str], cutoff_hz: float | None = 
             if s > 0 and e < F and e - s <= gap_frames:
                 v[s:e] = True
         if cutoff_hz is not None and F > 3 * (order + 1):
-            filled = filtfilt(b, a, filled, axis=0)
-        sp = CubicSpline(t, filled, axis=0)
+            filled = filtfilt(b, a, filled, axis=0, method="gust")
+        sp = CubicSpline(t, filled, axis=0, bc_type="natural")
         c = sp.c  # (4, F - 1, 3), highest power first
         coef[:, j] = np.transpose(c[::-1], (1, 0, 2))
         valid[:, j] = v

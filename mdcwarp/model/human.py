@@ -17,7 +17,7 @@ from importlib import resources
 import numpy as np
 import yaml
 
-from .anthropometry import REFERENCE_STATURE, deleva
+from .anthropometry import deleva
 from .skeleton import HINGE, HUMAN_SEGMENTS, ROOT_FLOATING, SLIDE
 
 __all__ = ["Model", "MarkerSet", "build_human", "load_markerset", "SEGMENT_GROUPS", "PAPER_MARKERS"]

@@ -146,7 +146,7 @@ def _build(scalar):  # noqa: C901
                             c.eacc[t, r + k] = acc[k] - xdd[k] - C.row_dot(Jr, r + k, c.z[t], n)
                             c.epos[t, r + k] = e[k] - C.row_dot(Jr, r + k, c.zq[t], n)
                         r += 3
-            cond, added = C.resolve_level(mdl, t, r, c, tasks)
+            cond, added = C.resolve_level(mdl, t, r, c, tasks, int(slot >= 0))
             if slot >= 0 and lev < rec.level_err.shape[2]:
                 rec.cond[t, slot, lev] = cond
                 if ne > 0:

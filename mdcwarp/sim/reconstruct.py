@@ -6,10 +6,10 @@ runs all trials in parallel: one kernel launch advances every trial by a whole c
 frames (trials are independent, so no per-step synchronisation and no per-step Python work).
 Recorded frames come back chunk by chunk (memory on the device is bounded by the chunk size).
 
-Start-up: the model starts in its nominal posture with the floating root translated so that the
-centroid of the controlled markers matches the first frame; a settle phase (``SimSettings.settle``
-seconds, goals held at the first frame with zero velocity) then brings it onto the data before
-t = 0. No inverse kinematics is involved.
+Start-up (documented choice): a one-off least-squares posture on the first frame (all markers
+present, see :mod:`mdcwarp.sim.initial`) starts the model, then a settle phase
+(``SimSettings.settle`` seconds, goals held at the first frame with zero velocity) lets the
+controller take over before t = 0. After that the motion comes from direct marker control alone.
 """
 
 from __future__ import annotations
@@ -60,6 +60,11 @@ class SimSettings:
         cutoff_hz: low-pass cut-off for the goal trajectories (None: interpolate the samples).
         max_gap: gaps up to this long [s] are spline-filled; longer ones drop their task rows.
         gravity: [m/s^2].
+        init: start posture: 'lsq' (one-off least squares on every marker of the first frame),
+            'lsq_controlled' (only the controlled markers) or 'nominal' (zero pose, root moved
+            onto the controlled markers' centroid).
+        nominal: target of the posture task: 'initial' (the start posture; all coordinates) or
+            'zero' (the upright zero pose; the floating root only damped).
     """
 
     dt: float = 1e-3
@@ -69,6 +74,8 @@ class SimSettings:
     cutoff_hz: float | None = None
     max_gap: float = 0.1
     gravity: float = 9.81
+    init: str = "lsq"
+    nominal: str = "initial"
 
 
 @dataclass
@@ -165,6 +172,10 @@ class Reconstruction:
             raise ValueError(f"sim.dt must be a positive step [s], got {s.dt!r}")
         if s.settle < 0:
             raise ValueError(f"sim.settle must be >= 0 [s], got {s.settle!r}")
+        if s.init not in ("lsq", "lsq_controlled", "nominal"):
+            raise ValueError(f"sim.init={s.init!r}: use 'lsq', 'lsq_controlled' or 'nominal'")
+        if s.nominal not in ("initial", "zero"):
+            raise ValueError(f"sim.nominal={s.nominal!r}: use 'initial' or 'zero'")
         if s.chunk < 1:
             raise ValueError(f"sim.chunk must be >= 1 frame, got {s.chunk!r}")
         c = self.ctrl
@@ -222,7 +233,8 @@ class Reconstruction:
         tk.post_kp = wp.array(packed["post_kp"].astype(self.dtype), dtype=s, device=dev)
         tk.post_kv = wp.array(packed["post_kv"].astype(self.dtype), dtype=s, device=dev)
         root = m0.root_dofs
-        tk.post_mask = wp.array((~root).astype(self.dtype), dtype=s, device=dev)
+        mask = np.ones(n) if self.sim.nominal == "initial" else (~root).astype(float)
+        tk.post_mask = wp.array(mask.astype(self.dtype), dtype=s, device=dev)
         tk.q_nominal = wp.array(np.zeros((1, n), self.dtype), dtype=s, device=dev)
         c = self.ctrl
         tk.vmax, tk.sr_eps, tk.sr_damp = s(c.vmax), s(c.sr_eps), s(c.sr_damp)
@@ -232,13 +244,15 @@ class Reconstruction:
         cw = ns.CWork()
         cw.Jr = alloc((T, R, n), s, dev)
         cw.U = alloc((T, n, n), s, dev)
-        cw.sig = alloc((T, n), s, dev)
-        cw.G = alloc((T, R, R), s, dev)
-        cw.V = alloc((T, R, R), s, dev)
-        cw.eacc = alloc((T, R), s, dev)
-        cw.epos = alloc((T, R), s, dev)
+        cw.lev_start = alloc((T, n + 1), wp.int32, dev)
+        cw.Minv = alloc((T, n, n), s, dev)
+        for name in ("Rc", "G", "E", "V"):
+            setattr(cw, name, alloc((T, R, R), s, dev))
+        for name in ("rn", "eacc", "epos", "ya", "yp"):
+            setattr(cw, name, alloc((T, R), s, dev))
         for name in ("z", "zq", "qdd", "dq", "tmp", "tmp2"):
             setattr(cw, name, alloc((T, n), s, dev))
+        cw.Bw = alloc((T, max(R, n), n), s, dev)
         cw.nb = wp.zeros(T, dtype=wp.int32, device=dev)
         cw.dx2 = alloc((T,), s, dev)
         self.cwork = cw
@@ -294,26 +308,42 @@ class Reconstruction:
         self.reset()
 
     def initial_q(self) -> np.ndarray:
-        """(T, n) start posture: nominal, floating root shifted onto the controlled markers' centroid."""
+        """(T, n) start posture (see ``SimSettings.init``)."""
         m0 = self.models[0]
-        q = np.zeros((self.T, m0.n))
-        if m0.root != "floating":
+        T = self.T
+        q = np.zeros((T, m0.n))
+        if self.sim.init == "nominal" and m0.root != "floating":
             return q
         from ..dynamics.batch import Dynamics
+        from .initial import least_squares_posture
 
-        dyn = Dynamics(self.models, trials=len(self.models), dtype="float64", device="cpu")
-        x0 = dyn.marker_positions(np.zeros((len(self.models), m0.n)))  # (V, M, 3)
+        dyn = Dynamics(self.models, trials=T, model_id=[tr.model for tr in self.trials], dtype="float64", device="cpu")
+        x0 = dyn.marker_positions(q)  # (T, M, 3) at the zero pose
+        targets = self._coef0[[tr.data for tr in self.trials]]  # (T, M, 3) first-frame goals
+        valid0 = self.goal_valid[[tr.data for tr in self.trials], 0]  # (T, M)
+        controlled = np.zeros_like(valid0)
         for t, tr in enumerate(self.trials):
-            idx = [m0.marker_names.index(m) for lev in tr.tasks.levels for m in lev]
-            ok = [i for i in idx if self.goal_valid[tr.data, 0, i]]
-            if ok:
-                shift = self._coef0[tr.data, ok].mean(axis=0) - x0[tr.model, ok].mean(axis=0)
-                q[t, :3] = shift
+            controlled[t, [m0.marker_names.index(m) for lev in tr.tasks.levels for m in lev]] = True
+        use = valid0 & controlled if self.sim.init in ("nominal", "lsq_controlled") else valid0
+        if m0.root == "floating":  # translate the root onto the centroid of the markers used
+            for t in range(T):
+                if use[t].any():
+                    q[t, :3] = targets[t, use[t]].mean(0) - x0[t, use[t]].mean(0)
+        if self.sim.init == "nominal":
+            return q
+        q, rms = least_squares_posture(dyn, targets, use.astype(float), q)
+        self.init_rms = rms
+        log.info("start posture: least squares on the first frame (%s markers), RMS residual %.2f mm (median over trials)",
+                 "controlled" if self.sim.init == "lsq_controlled" else "all present", 1e3 * float(np.median(rms)))
         return q
 
     def reset(self, q0: np.ndarray | None = None):
-        """Put every trial back at its start posture, step 0, status ok."""
+        """Put every trial back at its start posture, step 0, status ok. The nominal posture of the
+        posture task is the start posture (``SimSettings.nominal == 'initial'``) or the zero pose."""
         q0 = self.initial_q() if q0 is None else np.asarray(q0, float)
+        self.q_start = q0
+        nominal = q0 if self.sim.nominal == "initial" else np.zeros_like(q0)
+        self.tasks.q_nominal = wp.array(nominal.astype(self.dtype), dtype=self.scalar, device=self.device)
         self.state.q.assign(q0.astype(self.dtype))
         self.state.qd.zero_()
         self.state.step.zero_()

@@ -1,0 +1,60 @@
+"""One-off least-squares start posture: the model onto the first frame before the settle phase.
+
+Damped Gauss-Newton (Levenberg-Marquardt style) over the markers present in the first frame,
+batched over trials (marker Jacobians from the Warp kernels, the small normal-equation solves in
+numpy). Used once per run to start the simulation; the reconstruction itself is direct marker
+control, not inverse kinematics.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..dynamics.batch import Dynamics
+
+__all__ = ["least_squares_posture"]
+
+
+def least_squares_posture(dyn: Dynamics, targets: np.ndarray, weights: np.ndarray, q0: np.ndarray,
+                          iters: int = 60, damping: float = 1e-3, prior: float = 1e-3, tol: float = 1e-9):
+    """Postures minimising sum_m w_m |x_m(q) - target_m|^2 + prior |q - q0|^2 for every trial.
+
+    Args:
+        dyn: a float64 :class:`Dynamics` with T trials over the model's M markers.
+        targets: (T, M, 3) [m] (ignored where weights are 0); weights: (T, M) >= 0.
+        q0: (T, n) start and prior posture; damping: Levenberg-Marquardt damping (relative);
+        prior: weight of the pull toward q0 (keeps undetermined joints where they are).
+
+    Returns:
+        q: (T, n) and rms: (T,) [m] weighted RMS marker residual.
+    """
+    T, M = weights.shape
+    q = np.array(q0, dtype=np.float64)
+    w3 = np.repeat(weights, 3, axis=1)  # (T, 3M)
+    tgt = np.nan_to_num(targets.reshape(T, 3 * M))
+    lam = np.full(T, damping)
+    eye = np.eye(q.shape[1])
+
+    def cost(qq):
+        x = dyn.marker_positions(qq).reshape(T, 3 * M)
+        r = np.where(w3 > 0, x - tgt, 0.0)
+        return r, (w3 * r * r).sum(1) + prior * ((qq - q0) ** 2).sum(1)
+
+    r, c = cost(q)
+    for _ in range(iters):
+        _, _, _, J = dyn.marker_jacobians(q)
+        Jw = J * w3[:, :, None]
+        H = np.einsum("tri,trj->tij", Jw, J) + prior * eye
+        g = np.einsum("tri,tr->ti", Jw, r) + prior * (q - q0)
+        Hd = H + lam[:, None, None] * (np.einsum("tii->ti", H)[:, :, None] * eye + 1e-9 * eye)
+        step = np.linalg.solve(Hd, -g[..., None])[..., 0]
+        qn = q + step
+        rn, cn = cost(qn)
+        better = cn < c
+        q[better], r[better], lam[better] = qn[better], rn[better], lam[better] * 0.3
+        c = np.where(better, cn, c)
+        lam[~better] *= 10.0
+        if np.all(np.abs(step).max(1) < tol):
+            break
+    rms = np.sqrt((w3 * r * r).sum(1) / np.maximum(w3.sum(1), 1e-12))
+    return q, rms
