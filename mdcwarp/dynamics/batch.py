@@ -148,9 +148,10 @@ class Dynamics:
         """(T, nseg, 3) [m] origin of every segment frame (the fixed base sits at its rest position)."""
         _, p = self.forward_kinematics(q)
         m = self.models[0]
+        base = np.array([[0.0, 0.0, self.models[v].root_height] for v in self.model_id.numpy()])
         out = np.empty((self.T, len(m.segment_names), 3))
         for s, link in enumerate(m.segment_link):
-            out[:, s] = p[:, link] if link >= 0 else [0.0, 0.0, m.root_height]
+            out[:, s] = p[:, link] if link >= 0 else base
         return out
 
     def marker_jacobians(self, q, qd=None, markers=None):

@@ -1,0 +1,71 @@
+"""Identities of the dynamics: SPD mass matrix, inverse = forward, energy drift of the integrator."""
+
+import numpy as np
+import pytest
+
+from mdcwarp.dynamics import Dynamics
+from mdcwarp.model import build_human
+
+
+@pytest.fixture(scope="module")
+def dyn64():
+    models = [build_human(), build_human(1.6, 55.0)]
+    return Dynamics(models, trials=8, dtype="float64", device="cpu")
+
+
+def test_mass_matrix_spd_and_equals_rnea_with_unit_accelerations(dyn64, rng):
+    q = rng.uniform(-1, 1, (dyn64.T, dyn64.n))
+    A = dyn64.crba(q)
+    assert np.abs(A - np.transpose(A, (0, 2, 1))).max() < 1e-12
+    assert np.all(np.linalg.eigvalsh(A) > 0)
+    # column j of A = RNEA(q, 0, e_j) without gravity
+    for j in (0, 5, 12, 30, dyn64.n - 1):
+        e = np.zeros((dyn64.T, dyn64.n))
+        e[:, j] = 1.0
+        col = dyn64.rnea(q, np.zeros_like(q), e, gravity=False)
+        assert np.abs(col - A[:, :, j]).max() < 1e-10
+
+
+def test_inverse_dynamics_is_A_qdd_plus_bias_and_forward_inverts_it(dyn64, rng):
+    q = rng.uniform(-1, 1, (dyn64.T, dyn64.n))
+    qd = rng.uniform(-2, 2, (dyn64.T, dyn64.n))
+    qdd = rng.uniform(-5, 5, (dyn64.T, dyn64.n))
+    tau = dyn64.rnea(q, qd, qdd)
+    A = dyn64.crba(q)
+    b = dyn64.bias_forces(q, qd)
+    assert np.abs(tau - (np.einsum("tij,tj->ti", A, qdd) + b)).max() < 1e-9 * np.abs(tau).max()
+    qdd2 = dyn64.forward_dynamics(q, qd, tau)
+    assert np.abs(qdd2 - qdd).max() < 1e-8 * np.abs(qdd).max()
+
+
+# every coordinate at once gets a random speed up to 0.5 rad/s (m/s for root slides): above the
+# joint speeds of the tai chi data, in the range where the first-order error term dominates
+VSCALE = 0.5
+
+
+def _energy_drift(dt):
+    model = build_human()
+    dyn = Dynamics(model, trials=4, dtype="float64", device="cpu")
+    rng = np.random.default_rng(0)
+    q = rng.uniform(-0.5, 0.5, (4, model.n))
+    qd = rng.uniform(-VSCALE, VSCALE, (4, model.n))
+    tau = np.zeros_like(q)
+
+    def energy(q, qd):
+        A = dyn.crba(q)
+        return 0.5 * np.einsum("ti,tij,tj->t", qd, A, qd)
+
+    e0 = energy(q, qd)
+    steps = int(round(0.05 / dt))
+    drift = np.zeros(4)
+    for _ in range(int(round(2.0 / 0.05))):
+        q, qd = dyn.integrate(q, qd, tau, dt, steps, gravity=False)
+        drift = np.maximum(drift, np.abs(energy(q, qd) - e0) / e0)
+    return drift.max()
+
+
+def test_energy_drift_first_order_and_small():
+    d1 = _energy_drift(1e-3)
+    d2 = _energy_drift(5e-4)
+    assert d1 < 0.01, f"energy drift {d1:.2%} over 2 s at 1 ms"
+    assert 1.5 < d1 / d2 < 3.0, f"halving the step divided the drift by {d1 / d2:.2f}, not about 2"

@@ -1,0 +1,103 @@
+"""The scaled human: de Leva scaling, marker sets, MJCF export, bad input."""
+
+import numpy as np
+import pytest
+
+from mdcwarp.model import SEGMENT_GROUPS, build_human, load_markerset, to_mjcf
+from mdcwarp.model.anthropometry import DELEVA
+
+
+def test_default_model_has_paper_joints():
+    m = build_human(root="fixed")
+    assert m.n >= 25
+    for name in ("lumbar_flexion", "neck_rotation", "shoulder_abduction_r", "elbow_flexion_l", "pronation_r",
+                 "wrist_deviation_l", "hip_rotation_r", "knee_flexion_l", "ankle_dorsiflexion_r"):
+        assert name in m.dof_names
+    f = build_human(root="floating")
+    assert f.n == m.n + 6
+    assert f.dof_names[:6] == ["pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_yaw", "pelvis_pitch", "pelvis_roll"]
+    assert np.all(m.q_lower < m.q_upper)
+
+
+def test_deleva_mass_fractions_sum_to_one():
+    for sex in ("male", "female"):
+        d = DELEVA[sex]
+        total = d["head"].mass + d["trunk"].mass + 2 * sum(d[k].mass for k in ("upper_arm", "forearm", "hand", "thigh", "shank", "foot"))
+        assert abs(total - 1.0) < 2e-4
+
+
+@pytest.mark.parametrize("H,M", [(1.60, 55.0), (1.90, 95.0)])
+def test_lengths_and_mass_follow_stature_and_mass(H, M):
+    ref = build_human(1.741, 73.0)
+    m = build_human(H, M)
+    assert m.total_mass == pytest.approx(M, rel=1e-12)
+    np.testing.assert_allclose(m.segment_length, ref.segment_length * H / 1.741, rtol=1e-12)
+    np.testing.assert_allclose(m.marker_offset, ref.marker_offset * H / 1.741, rtol=1e-12)
+    # standing height of the zero pose equals the stature: vertex of the head above the sole
+    head = m.segment_names.index("head")
+    vertex = m.root_height + m.dof_pos[m.dof_segment == m.segment_names.index("torso")][0][2] \
+        + m.dof_pos[m.dof_segment == head][0][2] + m.segment_length[head]
+    assert vertex == pytest.approx(H, rel=1e-9)
+    # inertia scales with mass x length^2
+    r = (M / 73.0) * (H / 1.741) ** 2
+    np.testing.assert_allclose(m.link_inertia, ref.link_inertia * r, rtol=1e-10, atol=1e-14)
+
+
+def test_tall_heavy_vs_short_light():
+    a, b = build_human(1.90, 95.0), build_human(1.60, 55.0)
+    assert a.total_mass - b.total_mass == pytest.approx(40.0)
+    assert np.all(a.segment_length > b.segment_length)
+    assert a.segment_length.sum() / b.segment_length.sum() == pytest.approx(1.90 / 1.60)
+
+
+def test_segment_scale_changes_only_that_segment():
+    ref = build_human()
+    m = build_human(segment_scale={"upper_arm": 1.1, "thigh_l": 0.9})
+    i_ua = [m.segment_names.index("upper_arm_r"), m.segment_names.index("upper_arm_l")]
+    i_th = m.segment_names.index("thigh_l")
+    np.testing.assert_allclose(m.segment_length[i_ua], 1.1 * ref.segment_length[i_ua])
+    assert m.segment_length[i_th] == pytest.approx(0.9 * ref.segment_length[i_th])
+    other = [i for i in range(len(m.segment_names)) if i not in i_ua + [i_th]]
+    np.testing.assert_allclose(m.segment_length[other], ref.segment_length[other])
+    assert m.total_mass == pytest.approx(ref.total_mass)
+    assert set(SEGMENT_GROUPS) >= {"upper_arm", "thigh"}
+
+
+def test_cmu_marker_set():
+    ms = load_markerset("cmu41")
+    assert len(ms.labels) == 41 and len(set(ms.labels)) == 41
+    for label in ("RSHO", "LWRA", "LELB", "RWRA", "LFIN", "RMT5", "C7", "STRN"):
+        assert label in ms.labels
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(stature=0.0), "stature"), (dict(stature=-1.7), "stature"), (dict(mass=0.0), "mass"),
+    (dict(mass=float("nan")), "mass"), (dict(root="wobbly"), "root"), (dict(segment_scale={"tail": 1.0}), "tail"),
+    (dict(segment_scale={"thigh": -1.0}), "thigh"),
+])
+def test_bad_model_input(kw, match):
+    with pytest.raises(ValueError, match=match):
+        build_human(**kw)
+
+
+def test_marker_on_missing_body(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text("name: bad\nmarkers:\n  TAIL: {segment: tail, offset: [0, 0, 0]}\n")
+    with pytest.raises(ValueError, match="TAIL.*tail"):
+        build_human(markerset=str(p))
+
+
+def test_unknown_marker_name():
+    m = build_human()
+    with pytest.raises(ValueError, match="NOSE"):
+        m.marker_index(["RSHO", "NOSE"])
+
+
+def test_mjcf_loads_in_mujoco():
+    mujoco = pytest.importorskip("mujoco")
+    for root in ("fixed", "floating"):
+        m = build_human(root=root)
+        mm = mujoco.MjModel.from_xml_string(to_mjcf(m))
+        assert mm.nq == m.n and mm.nv == m.n and mm.nsite == m.nmarkers
+        assert [mm.joint(i).name for i in range(mm.njnt)] == m.dof_names
+        assert sum(mm.body_mass[1:]) == pytest.approx(m.total_mass if root == "floating" else m.total_mass + 1.0)
