@@ -80,7 +80,7 @@ class ControllerSettings:
 
     vmax: float = 1.0
     sr_eps: float = 1e-5
-    sr_damp: float = 1e-4
+    sr_damp: float = 1e-2
     joint_limits: bool = False
     jl_margin: float = 0.02
     jl_kp: float = 400.0

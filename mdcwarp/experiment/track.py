@@ -50,7 +50,7 @@ def settings_from_config(sc: dict) -> tuple[SimSettings, ControllerSettings]:
                       cutoff_hz=None if sc.get("cutoff_hz") is None else float(sc["cutoff_hz"]),
                       max_gap=float(sc.get("max_gap", 0.1)))
     ctrl = ControllerSettings(vmax=float(sc.get("vmax", 1.0)), sr_eps=float(sc.get("sr_eps", 1e-5)),
-                              sr_damp=float(sc.get("sr_damp", 1e-4)), joint_limits=bool(sc.get("joint_limits", False)))
+                              sr_damp=float(sc.get("sr_damp", 1e-2)), joint_limits=bool(sc.get("joint_limits", False)))
     return sim, ctrl
 
 

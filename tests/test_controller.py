@@ -1,0 +1,136 @@
+"""The prioritized controller against its defining properties and a dense numpy reference."""
+
+import numpy as np
+import pytest
+
+from mdcwarp.control import ControllerSettings, TaskSpec
+from mdcwarp.data import MarkerData, tai_chi
+from mdcwarp.dynamics import Dynamics
+from mdcwarp.model import build_human, load_markerset
+from mdcwarp.sim import Reconstruction, SimSettings, Trial
+from reference import prioritized_qdd
+
+L1, L2, L3 = ["RSHO", "LWRA"], ["LELB", "RWRA"], ["LFIN", "C7"]
+
+
+@pytest.fixture(scope="module")
+def setup():
+    model = build_human()
+    data = tai_chi(duration=1.0)
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-0.4, 0.4, (1, model.n))
+    qd = rng.uniform(-1.0, 1.0, (1, model.n))
+    return model, data, q, qd
+
+
+def _evaluate(model, data, hierarchies, q, qd, time=-1.0, posture=True, gains=(0.0, 0.0), post=(0.0, 1.0), **ctrl):
+    trials = [Trial(TaskSpec(levels=h, kp=gains[0], kv=gains[1], posture_kp=post[0], posture_kv=post[1])) for h in hierarchies]
+    rec = Reconstruction(model, data, trials, device="cpu", dtype="float64",
+                         controller=ControllerSettings(sr_damp=0.0, **ctrl), sim=SimSettings(init="nominal"))
+    T = len(trials)
+    return rec.evaluate_controller(np.repeat(q, T, 0), np.repeat(qd, T, 0), time, posture=posture)
+
+
+def _task_terms(model, q, qd, markers):
+    dyn = Dynamics(model, trials=1, dtype="float64", device="cpu")
+    _, _, xdd, J = dyn.marker_jacobians(q, qd, markers)
+    return J[0], xdd[0].ravel()
+
+
+def test_matches_dense_reference(setup):
+    """kp = kv = 0 and goals held (t < 0): xdd* = 0, so e_k = -Jdot_k qd; posture qdd_p = -qd."""
+    model, data, q, qd = setup
+    qdd, tau = _evaluate(model, data, [[L1, L2, L3]], q, qd)
+    dyn = Dynamics(model, trials=1, dtype="float64", device="cpu")
+    A = dyn.crba(q)[0]
+    b = dyn.bias_forces(q, qd)[0]
+    levels = []
+    for L in (L1, L2, L3):
+        J, jdqd = _task_terms(model, q, qd, L)
+        levels.append((J, -jdqd))
+    ref, _ = prioritized_qdd(A, levels, -qd[0])
+    assert np.abs(qdd[0] - ref).max() < 1e-8 * np.abs(ref).max()
+    assert np.abs(tau[0] - (A @ ref + b)).max() < 1e-8 * np.abs(tau[0]).max()
+
+
+def test_lower_levels_leave_higher_task_accelerations_unchanged(setup):
+    """Adding a lower level (or the posture) changes no higher level's task acceleration (1e-8)."""
+    model, data, q, qd = setup
+    hier = [[L1], [L1, L2], [L1, L2, L3]]
+    qdd, tau = _evaluate(model, data, hier, q, qd, posture=False)
+    qdd_p, _ = _evaluate(model, data, hier, q, qd, posture=True, post=(50.0, 10.0))
+    J1, b1 = _task_terms(model, q, qd, L1)
+    J2, b2 = _task_terms(model, q, qd, L2)
+    acc1 = [J1 @ a + b1 for a in np.concatenate([qdd, qdd_p])]
+    acc2 = [J2 @ a + b2 for a in np.concatenate([qdd[1:], qdd_p[1:]])]
+    scale = max(np.abs(qdd).max(), 1.0)
+    for a in acc1[1:]:
+        assert np.abs(a - acc1[0]).max() < 1e-8 * scale
+    for a in acc2[1:]:
+        assert np.abs(a - acc2[0]).max() < 1e-8 * scale
+    # feasible levels are tracked exactly: xdd = xdd* = 0 here
+    assert np.abs(acc1[0]).max() < 1e-8 * scale and np.abs(acc2[0]).max() < 1e-8 * scale
+    # the lower levels' torque lies in the null space seen by level 1: J1 A^-1 (tau_12 - tau_1) = 0
+    dyn = Dynamics(model, trials=1, dtype="float64", device="cpu")
+    A = dyn.crba(q)[0]
+    dtau = tau[2] - tau[0]
+    assert np.abs(J1 @ np.linalg.solve(A, dtau)).max() < 1e-8 * np.abs(dtau).max()
+    assert np.abs(dtau).max() > 1e-3  # the lower levels did command something
+
+
+def test_posture_does_not_disturb_marker_tasks(setup):
+    model, data, q, qd = setup
+    soft, _ = _evaluate(model, data, [[L1, L2]], q, qd, post=(1.0, 1.0))
+    stiff, _ = _evaluate(model, data, [[L1, L2]], q, qd, post=(400.0, 40.0))
+    assert np.abs(soft - stiff).max() > 1.0  # the posture did act
+    for L in (L1, L2):
+        J, _ = _task_terms(model, q, qd, L)
+        assert np.abs(J @ (soft[0] - stiff[0])).max() < 1e-8 * np.abs(stiff).max()
+
+
+def test_rank_loss_from_coincident_markers_stays_finite(setup):
+    """A second marker at the same place as LWRA (coincident rows) and one singular level."""
+    model, data, q, qd = setup
+    ms = load_markerset("cmu41")
+    ms.labels.append("LWRA_TWIN")
+    ms.segments.append(ms.segments[ms.labels.index("LWRA")])
+    ms.offsets = np.vstack([ms.offsets, ms.offsets[ms.labels.index("LWRA")]])
+    twin_model = model.with_markers(ms)
+    xyz = np.concatenate([data.xyz, data.xyz[:, [data.labels.index("LWRA")]]], axis=1)
+    twin_data = MarkerData(data.labels + ["LWRA_TWIN"], data.rate, xyz)
+    qdd, _ = _evaluate(twin_model, twin_data, [[["RSHO", "LWRA", "LWRA_TWIN"], L2]], q, qd)
+    ref, _ = _evaluate(model, data, [[L1, L2]], q, qd)
+    assert np.all(np.isfinite(qdd))
+    assert np.abs(qdd - ref).max() < 1e-6 * np.abs(ref).max()
+
+
+def test_trials_of_one_batch_may_differ_in_grouping_and_order(setup):
+    model, data, q, qd = setup
+    hier = [[L1, L2], [L2, L1], [L1 + L2], [["LWRA"], ["RSHO"], L2]]
+    batch, _ = _evaluate(model, data, hier, q, qd, gains=(100.0, 20.0))
+    for i, h in enumerate(hier):
+        single, _ = _evaluate(model, data, [h], q, qd, gains=(100.0, 20.0))
+        assert np.abs(batch[i] - single[0]).max() < 1e-10 * np.abs(single).max()
+    # all these levels are jointly feasible: then priority order and grouping do not change qdd
+    for i in (1, 2, 3):
+        assert np.abs(batch[i] - batch[0]).max() < 1e-8 * np.abs(batch[0]).max()
+
+
+def test_joint_limit_task_pushes_back(setup):
+    model, data, q, qd = setup
+    i = model.dof_names.index("elbow_flexion_l")
+    q2 = q.copy()
+    q2[0, i] = model.q_upper[i] + 0.1  # beyond the limit
+    zero_qd = np.zeros_like(qd)
+    on, _ = _evaluate(model, data, [[L2]], q2, zero_qd, joint_limits=True, jl_kp=100.0, jl_kv=0.0)
+    assert on[0, i] < -5.0  # accelerates back inside (jl_kp * (limit - margin - q))
+
+
+def test_single_task_tracks_smooth_trajectory():
+    """One feasible level (LWRA) on smooth data: < 0.1 mm after 0.5 s."""
+    model = build_human()
+    data = tai_chi(duration=6.0)
+    res = Reconstruction(model, data, [Trial(TaskSpec(levels=[["LWRA"]]))], device="cpu", dtype="float64").run(progress=False)
+    e = res.marker_error[0, res.time >= 0.5, model.marker_names.index("LWRA")]
+    assert res.status == ["ok"]
+    assert e.max() < 1e-4

@@ -1,0 +1,129 @@
+"""Reconstruction of the synthetic tai chi against its ground truth; divergence; bad input."""
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import ROOT
+
+from mdcwarp.control import PAPER_LEVELS, TaskSpec
+from mdcwarp.data import tai_chi
+from mdcwarp.dynamics import Dynamics
+from mdcwarp.model import build_human
+from mdcwarp.sim import Reconstruction, SimSettings, Trial
+from reference import prioritized_qdd
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    model = build_human()
+    data = tai_chi(duration=20.0)
+    rec = Reconstruction(model, data, [Trial(TaskSpec())], device="cpu", dtype="float64")
+    return model, data, rec.run(progress=False)
+
+
+def test_paper_accuracy(paper_run):
+    """No noise, same model, after 0.5 s: level 1 <= 1 mm RMS, level 2 <= 2 mm RMS."""
+    model, _, res = paper_run
+    assert res.status == ["ok"]
+    rms = res.rms_error(0.5)[0]
+    lev = res.controlled[0]
+    l1 = np.sqrt(np.mean(rms[lev == 1] ** 2))
+    l2 = np.sqrt(np.mean(rms[lev == 2] ** 2))
+    assert l1 <= 1e-3 and l2 <= 2e-3, (l1, l2)
+    assert set(np.array(model.marker_names)[lev == 1]) == set(PAPER_LEVELS[0])
+
+
+@pytest.fixture(scope="module")
+def full_run():
+    model = build_human()
+    data = tai_chi(duration=8.0)
+    levels = yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]
+    rec = Reconstruction(model, data, [Trial(TaskSpec(levels=levels))], device="cpu", dtype="float64")
+    return model, levels, rec.run(progress=False)
+
+
+def test_determined_joint_error_within_bound(full_run):
+    """P (q - q_true), P = Jbar_x J_x the projector onto what the controlled markers determine,
+    stays within the recorded bound ||Jbar_x|| ||Dx_x|| on >= 99 % of frames after 0.5 s
+    (41 markers in 7 levels, no noise). The estimate dq = Jbar_x Dx_x predicts q_true - q."""
+    model, levels, res = full_run
+    assert res.status == ["ok"]
+    frames = np.flatnonzero(res.time >= 0.5)[::3]
+    q = res.q[0, frames]
+    dq_true = res.q_true[0, frames] - q
+    dyn = Dynamics(model, trials=len(frames), dtype="float64", device="cpu")
+    A = dyn.crba(q)
+    Js = [dyn.marker_jacobians(q, None, list(lv))[3] for lv in levels]
+    inside = []
+    for k in range(len(frames)):
+        _, N = prioritized_qdd(A[k], [(J[k], np.zeros(J.shape[1])) for J in Js], rcond=1e-5)
+        inside.append(np.linalg.norm((np.eye(model.n) - N) @ dq_true[k]) <= res.dq_bound[0, frames[k]])
+    assert np.mean(inside) >= 0.99, np.mean(inside)
+    est = res.dq[0, frames]
+    assert np.median(np.linalg.norm(est - dq_true, axis=1) / np.linalg.norm(dq_true, axis=1)) < 0.1
+    assert np.all(np.linalg.norm(est, axis=1) <= res.dq_bound[0, frames] * (1 + 1e-9))
+
+
+def test_undetermined_joints_are_named(paper_run):
+    """Legs and neck move no controlled marker: their Jacobian columns are identically zero."""
+    model, _, res = paper_run
+    dyn = Dynamics(model, trials=1, dtype="float64", device="cpu")
+    markers = [m for lv in PAPER_LEVELS for m in lv]
+    J = dyn.marker_jacobians(res.q[0, 100:101], None, markers)[3][0]
+    undetermined = {model.dof_names[i] for i in np.flatnonzero(np.abs(J).max(0) == 0)}
+    assert {"knee_flexion_l", "neck_rotation", "wrist_flexion_r", "ankle_inversion_r"} <= undetermined
+    assert "elbow_flexion_l" not in undetermined and "lumbar_rotation" not in undetermined
+
+
+def test_diverging_trial_is_flagged_and_frozen_while_the_batch_goes_on():
+    model = build_human()
+    data = tai_chi(duration=2.0)
+    trials = [Trial(TaskSpec()), Trial(TaskSpec(kp=4e8, kv=1e5)), Trial(TaskSpec(levels=[["LWRA"]]))]
+    res = Reconstruction(model, data, trials, device="cpu", dtype="float32",
+                         sim=SimSettings(settle=0.2)).run(progress=False)
+    assert res.status == ["ok", "diverged", "ok"]
+    assert np.all(np.isfinite(res.q[0])) and np.all(np.isfinite(res.q[2]))
+    recorded = np.isfinite(res.q[1, :, 0])
+    assert not recorded.all() and np.all(np.isfinite(res.q[1, recorded]))
+
+
+def test_gaps_drop_rows_and_tracking_resumes():
+    model = build_human()
+    data = tai_chi(duration=4.0)
+    i = data.labels.index("LWRA")
+    data.xyz[100:160, i] = np.nan  # a 1 s gap: longer than max_gap, so the rows drop out
+    res = Reconstruction(model, data, [Trial(TaskSpec())], device="cpu", dtype="float32").run(progress=False)
+    assert res.status == ["ok"]
+    assert np.all(np.isnan(res.marker_goal[0, 101:159, i]))
+    e = res.marker_error[0, :, i]
+    assert np.nanmax(e[(res.time > 0.5) & (res.time < 1.6)]) < 1e-3
+    assert np.nanmax(e[res.time > 3.5]) < 1e-3  # back on track after the gap
+
+
+@pytest.mark.parametrize("tasks,match", [
+    (TaskSpec(levels=[["RSHO", "NOSE"]]), "NOSE"),
+    (TaskSpec(levels=[["RSHO"], []]), "level 2 is an empty subset"),
+    (TaskSpec(levels=[]), "no level"),
+    (TaskSpec(kp=[400.0, -1.0]), "kp"),
+    (TaskSpec(kv=-40.0), "kv"),
+    (TaskSpec(levels=[["RSHO"], ["RSHO"]]), "appears in level 1 and level 2"),
+])
+def test_bad_tasks_fail_before_any_simulation(tasks, match):
+    model = build_human()
+    data = tai_chi(duration=0.5)
+    with pytest.raises(ValueError, match=match):
+        Reconstruction(model, data, [Trial(TaskSpec()), Trial(tasks)], device="cpu")
+
+
+def test_marker_missing_from_data_is_an_error():
+    model = build_human()
+    data = tai_chi(duration=0.5).select(["RSHO", "LWRA", "LELB"])
+    with pytest.raises(ValueError, match="RWRA"):
+        Reconstruction(model, data, [Trial(TaskSpec())], device="cpu")
+
+
+def test_realtime_one_trial(paper_run):
+    """One trial runs many times faster than real time (the benchmark measures it properly)."""
+    _, _, res = paper_run
+    assert res.info["realtime_factor"] > 5
