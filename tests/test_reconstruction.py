@@ -5,7 +5,6 @@ import pytest
 import yaml
 
 from conftest import ROOT
-
 from mdcwarp.control import PAPER_LEVELS, TaskSpec
 from mdcwarp.data import tai_chi
 from mdcwarp.dynamics import Dynamics

@@ -426,6 +426,13 @@ class Reconstruction:
                       status=status, controlled=controlled, dof_names=list(m0.dof_names),
                       marker_names=list(m0.marker_names), trials=self.trials, q_true=q_true, info=info, **out)
 
+    def step(self, nsteps: int) -> None:
+        """Advance every trial by ``nsteps`` control steps (one launch; recording as in :meth:`run`).
+        For benchmarks and custom loops; :meth:`run` is the normal entry point."""
+        wp.launch(self.ns.step_kernel, dim=self.T,
+                  inputs=[self.mdl, self.state, self.work, self.cwork, self.tasks, self.goals, self.rec, self.prm,
+                          int(nsteps)], device=self.device)
+
     def evaluate_controller(self, q, qd, time: float, posture: bool = True):
         """One controller evaluation at state (q, qd) (T, n) and data time [s], without stepping.
         Returns (qdd (T, n), torque (T, n)) as float64 numpy arrays."""

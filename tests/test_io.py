@@ -1,0 +1,69 @@
+"""HDF5 results: schema, h5py and xarray read-back, atomic writes."""
+
+import h5py
+import numpy as np
+import pytest
+
+from mdcwarp.control import TaskSpec
+from mdcwarp.data import tai_chi
+from mdcwarp.io import SCHEMA_VERSION, read_result, write_result
+from mdcwarp.model import build_human
+from mdcwarp.sim import Reconstruction, Trial
+
+
+@pytest.fixture(scope="module")
+def result():
+    model = build_human()
+    data = tai_chi(duration=1.0)
+    trials = [Trial(TaskSpec(), params={"kp": 400.0, "ordering": "paper"}),
+              Trial(TaskSpec(levels=[["LELB", "RWRA"], ["RSHO", "LWRA"]], kp=100.0, kv=20.0),
+                    params={"kp": 100.0, "ordering": "swapped"})]
+    return Reconstruction(model, data, trials, device="cpu").run(progress=False)
+
+
+def test_h5py_schema(result, tmp_path):
+    p = write_result(tmp_path / "r.h5", result, config_yaml="gains:\n  kp: 400\n")
+    with h5py.File(p, "r") as f:
+        assert f.attrs["schema_version"] == SCHEMA_VERSION and f.attrs["complete"]
+        assert "gains" in f.attrs["config_yaml"] and "version_warp-lang" in f.attrs
+        T, F, n = result.q.shape
+        assert f["q"].shape == (T, F, n) and f["q"].attrs["units"] == "rad | m"
+        assert f["marker_goal"].shape == (T, F, len(result.marker_names), 3)
+        for name in ("marker_tracked", "marker_error", "dq_bound", "dq_max", "dq_min", "torque", "q_true"):
+            assert name in f
+        assert [s.decode() for s in f["status"][()]] == ["ok", "ok"]
+        np.testing.assert_allclose(f["param_kp"][()], [400.0, 100.0])
+    back = read_result(p)
+    np.testing.assert_array_equal(back["q"], result.q)
+
+
+def test_xarray_named_dimensions(result, tmp_path):
+    xr = pytest.importorskip("xarray")
+    p = write_result(tmp_path / "r.h5", result)
+    with xr.open_dataset(p, engine="h5netcdf") as ds:
+        assert ds["q"].dims == ("trial", "time", "dof")
+        assert ds["marker_goal"].dims == ("trial", "time", "marker", "xyz")
+        assert "param_ordering" in ds.coords and list(ds["param_ordering"].values) == ["paper", "swapped"]
+        e = ds["q"].sel(dof="elbow_flexion_l", trial=1).values
+        np.testing.assert_allclose(e, result.q[1, :, result.dof_names.index("elbow_flexion_l")])
+        assert ds["time"].attrs["units"] == "s"
+
+
+def test_failed_write_leaves_nothing(result, tmp_path, monkeypatch):
+    target = tmp_path / "r.h5"
+
+    def boom(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("mdcwarp.io.hdf5._versions", boom)
+    with pytest.raises(KeyboardInterrupt):
+        write_result(target, result)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_incomplete_file_is_refused(tmp_path):
+    p = tmp_path / "half.h5"
+    with h5py.File(p, "w") as f:
+        f["q"] = np.zeros(3)
+    with pytest.raises(ValueError, match="not a complete"):
+        read_result(p)
