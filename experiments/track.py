@@ -2,20 +2,29 @@
 
     python experiments/track.py                     # embedded default on CPU (or GPU if present)
     python experiments/track.py device=cpu dtype=float64 gains.kp=900 gains.kv=60
-    python experiments/track.py markers=full41 data.noise_mm=5
+    python experiments/track.py markers=full41 data.noise_mm=5 solver.cutoff_hz=4
+    python experiments/track.py +sweep=gains        # 64 gain pairs as one batch
+    python experiments/track.py --multirun hydra/launcher=local gains.kp=100,400
 """
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from mdcwarp.experiment.config import register_configs
+
+register_configs()
+
 
 @hydra.main(version_base=None, config_path="../conf", config_name="track")
 def main(cfg: DictConfig):
     from mdcwarp.experiment import run_track
 
-    return run_track(OmegaConf.to_container(cfg, resolve=True), HydraConfig.get().runtime.output_dir,
-                     OmegaConf.to_yaml(cfg))
+    hc = HydraConfig.get()
+    summary = run_track(OmegaConf.to_container(cfg, resolve=True), hc.runtime.output_dir, OmegaConf.to_yaml(cfg),
+                        overrides=list(hc.overrides.task))
+    best = summary.get("best")
+    return None if best is None else best["rms_controlled_mm"]
 
 
 if __name__ == "__main__":

@@ -9,16 +9,18 @@ from __future__ import annotations
 import json
 import logging
 import os
+import warnings
 
 import numpy as np
 
-from ..control.tasks import ControllerSettings, TaskSpec
+from ..control.tasks import ControllerSettings
 from ..data.markerdata import MarkerData
 from ..data.synthetic import tai_chi
 from ..model.human import Model, build_human
-from ..sim.reconstruct import Reconstruction, SimSettings, Trial
+from ..sim.reconstruct import Reconstruction, SimSettings
+from .sweep import expand_trials, hierarchy_label
 
-__all__ = ["run_track", "model_from_config", "data_from_config", "settings_from_config", "summarize"]
+__all__ = ["run_track", "build_job", "model_from_config", "data_from_config", "settings_from_config", "summarize"]
 
 log = logging.getLogger("mdcwarp")
 
@@ -48,60 +50,110 @@ def settings_from_config(sc: dict) -> tuple[SimSettings, ControllerSettings]:
     sim = SimSettings(dt=float(sc.get("dt", 1e-3)), settle=float(sc.get("settle", 1.0)), chunk=int(sc.get("chunk", 256)),
                       qd_limit=float(sc.get("qd_limit", 100.0)),
                       cutoff_hz=None if sc.get("cutoff_hz") is None else float(sc["cutoff_hz"]),
-                      max_gap=float(sc.get("max_gap", 0.1)))
+                      max_gap=float(sc.get("max_gap", 0.1)), init=sc.get("init", "lsq"),
+                      nominal=sc.get("nominal", "initial"))
     ctrl = ControllerSettings(vmax=float(sc.get("vmax", 1.0)), sr_eps=float(sc.get("sr_eps", 1e-5)),
                               sr_damp=float(sc.get("sr_damp", 1e-2)), joint_limits=bool(sc.get("joint_limits", False)))
     return sim, ctrl
 
 
 def summarize(result) -> dict:
-    """Per-trial summary metrics: RMS error [m] of the controlled markers per level after 0.5 s,
-    joint RMS error against truth [rad] where known, status."""
+    """Per-trial summary metrics after 0.5 s: RMS error [mm] of the controlled markers per level,
+    of each controlled marker, of all markers; joint RMS error against truth [rad | m] where known."""
     rms = result.rms_error(0.5)
     out = []
     for t in range(len(result.trials)):
         lev = result.controlled[t]
-        d = {"trial": t, "status": result.status[t]}
-        for k in range(1, int(lev.max()) + 1):
-            sel = lev == k
-            with np.errstate(invalid="ignore"):
-                d[f"rms_level{k}_mm"] = float(1e3 * np.sqrt(np.nanmean(rms[t, sel] ** 2)))
-        d["rms_controlled_mm"] = float(1e3 * np.sqrt(np.nanmean(rms[t, lev > 0] ** 2)))
-        if result.q_true is not None:
-            sel = result.time >= 0.5
-            e = result.q[t, sel] - result.q_true[t, sel]
-            d["joint_rms"] = dict(zip(result.dof_names, np.sqrt(np.nanmean(e * e, axis=0)).round(6).tolist()))
+        d = {"trial": t, "status": result.status[t], "hierarchy": hierarchy_label(result.trials[t].tasks.levels)}
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            for k in range(1, int(lev.max()) + 1):
+                d[f"rms_level{k}_mm"] = float(1e3 * np.sqrt(np.nanmean(rms[t, lev == k] ** 2)))
+            d["rms_controlled_mm"] = float(1e3 * np.sqrt(np.nanmean(rms[t, lev > 0] ** 2)))
+            d["rms_all_mm"] = float(1e3 * np.sqrt(np.nanmean(rms[t] ** 2)))
+            d["rms_marker_mm"] = {result.marker_names[i]: float(1e3 * rms[t, i]) for i in np.flatnonzero(lev > 0)}
+            d["max_error_mm"] = float(1e3 * np.nanmax(result.marker_error[t, result.time >= 0.5][:, lev > 0]))
+            if result.q_true is not None:
+                sel = result.time >= 0.5
+                e = result.q[t, sel] - result.q_true[t, sel]
+                d["joint_rms"] = dict(zip(result.dof_names, np.sqrt(np.nanmean(e * e, axis=0)).round(6).tolist()))
         d["params"] = result.trials[t].params
         out.append(d)
     return {"trials": out, "info": result.info}
 
 
-def run_track(cfg: dict, outdir: str, config_yaml: str = "") -> dict:
-    """Run the configured reconstruction, write ``results.h5`` and the figures into ``outdir``."""
+def build_job(cfg: dict):
+    """Models, data items and trials of a job (sweeps expanded into the trial axis)."""
+    base = cfg.get("model", {})
+    levels = [list(lv) for lv in cfg.get("markers", {}).get("levels", [])]
+    trials, model_keys, data_keys = expand_trials(levels, cfg.get("gains", {}), cfg.get("sweep"))
+    base_model = model_from_config(base)
+    models = []
+    for scale, segs in model_keys:
+        mc = dict(base)
+        mc["stature"] = float(base.get("stature", 1.741)) * scale
+        if scale != 1.0:
+            mc["mass"] = float(base.get("mass", 73.0)) * scale ** 3
+        mc["segment_scale"] = {**dict(base.get("segment_scale") or {}), **dict(segs)}
+        models.append(model_from_config(mc))
+    data = []
+    for seed in data_keys:
+        dc = dict(cfg.get("data", {}))
+        if seed is not None:
+            dc["seed"] = seed
+        data.append(data_from_config(dc, base_model))
+    return models, data, trials
+
+
+def run_track(cfg: dict, outdir: str, config_yaml: str = "", overrides: list[str] | None = None) -> dict:
+    """Run the configured reconstruction (all sweep points as one batch), write ``results.h5``,
+    ``summary.json`` and the figures into ``outdir``."""
     from ..io.hdf5 import write_result
-    from ..plot.figures import paper_figures
+    from ..plot import sweeps as sweep_plots
+    from ..plot.figures import paper_figures, save
 
     os.makedirs(outdir, exist_ok=True)
-    model = model_from_config(cfg.get("model", {}))
-    data = data_from_config(cfg.get("data", {}), model)
-    g = cfg.get("gains", {})
-    levels = [list(lv) for lv in cfg.get("markers", {}).get("levels", [])]
-    tasks = TaskSpec(levels=levels, kp=g.get("kp", 400.0), kv=g.get("kv", 40.0),
-                     posture_kp=float(g.get("posture_kp", 4.0)), posture_kv=float(g.get("posture_kv", 4.0)))
+    models, data, trials = build_job(cfg)
     sim, ctrl = settings_from_config(cfg.get("solver", {}))
-    rec = Reconstruction(model, data, [Trial(tasks)], controller=ctrl, sim=sim,
+    rec = Reconstruction(models, data, trials, controller=ctrl, sim=sim,
                          device=cfg.get("device", "auto"), dtype=cfg.get("dtype", "float32"))
-    log.info("reconstructing %s: %d frames at %g Hz, %d DoF, levels %s on %s (%s)", data.source, data.nframes,
-             data.rate, model.n, levels, rec.device, cfg.get("dtype", "float32"))
+    log.info("reconstructing %s: %d frames at %g Hz, %d DoF, %d trial(s) (%d model variant(s), %d data item(s)) on %s (%s)",
+             data[0].source, data[0].nframes, data[0].rate, models[0].n, len(trials), len(models), len(data),
+             rec.device, cfg.get("dtype", "float32"))
     result = rec.run(progress=True)
-    path = write_result(os.path.join(outdir, cfg.get("results", "results.h5")), result, config_yaml)
+    path = write_result(os.path.join(outdir, cfg.get("results", "results.h5")), result, config_yaml,
+                        attrs={"overrides": " ".join(overrides or [])})
     summary = summarize(result)
+    rows = summary["trials"]
+    best = min((r for r in rows if r["status"] == "ok"), key=lambda r: r["rms_controlled_mm"], default=None)
+    summary["best"] = best
     with open(os.path.join(outdir, "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
-    figs = paper_figures(result, outdir, int(cfg.get("plot_trial", 0))) if cfg.get("plots", True) else []
-    t0 = summary["trials"][0]
-    log.info("status %s; RMS controlled-marker error after 0.5 s: %s mm; %.1fx real time (%.2f s wall, compile %.1f s)",
-             t0["status"], {k: round(v, 4) for k, v in t0.items() if k.startswith("rms_")},
-             result.info["realtime_factor"], result.info["wall_time"], result.info["compile_time"])
-    log.info("wrote %s and %d figure files in %s", path, len(figs), outdir)
+    figs = []
+    if cfg.get("plots", True):
+        pt = int(cfg.get("plot_trial", 0)) if best is None or len(rows) == 1 else best["trial"]
+        figs += paper_figures(result, outdir, pt)
+        keys = set().union(*(r["params"].keys() for r in rows))
+        if {"kp", "kv"} <= keys:
+            figs += save(sweep_plots.plot_gain_heatmap(rows, "kp", "kv"), os.path.join(outdir, "sweep_gains"))
+        elif {"kp", "kv_ratio"} <= keys:
+            figs += save(sweep_plots.plot_gain_heatmap(rows, "kp", "kv_ratio"), os.path.join(outdir, "sweep_gains"))
+        if "hierarchy" in keys:
+            figs += save(sweep_plots.plot_hierarchies(rows), os.path.join(outdir, "sweep_hierarchies"))
+        for k in sorted(keys):
+            if k == "stature_scale" or k.startswith("scale_"):
+                figs += save(sweep_plots.plot_scale_curve(rows, k), os.path.join(outdir, f"sweep_{k}"))
+    if cfg.get("animate", False):
+        from ..plot.animate import animate_trial
+
+        t = int(cfg.get("plot_trial", 0))
+        figs.append(animate_trial(result, models[trials[t].model], os.path.join(outdir, f"motion_trial{t}.gif"), t,
+                                  float(cfg.get("animate_fps", 15.0))))
+    ok = sum(r["status"] == "ok" for r in rows)
+    log.info("%d/%d trial(s) ok; %.1f s wall for %d trial(s) (%.3g s per trial-step, compile %.1f s)", ok, len(rows),
+             result.info["wall_time"], len(rows), result.info["seconds_per_trial_step"], result.info["compile_time"])
+    if best is not None:
+        log.info("best trial %d %s: RMS controlled-marker error after 0.5 s %.4f mm (%s)", best["trial"], best["params"],
+                 best["rms_controlled_mm"], {k: round(v, 4) for k, v in best.items() if k.startswith("rms_level")})
+    log.info("wrote %s and %d figure file(s) in %s", path, len(figs), outdir)
     return summary

@@ -1,5 +1,6 @@
-"""Results on disk: HDF5 (write, read)."""
+"""Results on disk: HDF5 (write, read), gathering multiruns into tables."""
 
+from .gather import find_results, gather, write_table
 from .hdf5 import SCHEMA_VERSION, VARIABLES, read_result, write_result
 
-__all__ = ["SCHEMA_VERSION", "VARIABLES", "read_result", "write_result"]
+__all__ = ["SCHEMA_VERSION", "VARIABLES", "read_result", "write_result", "find_results", "gather", "write_table"]

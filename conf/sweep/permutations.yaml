@@ -1,0 +1,2 @@
+# Every priority order of the configured subsets (markers.levels), grouping kept.
+orderings: permutations

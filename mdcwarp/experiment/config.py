@@ -1,0 +1,118 @@
+"""Structured Hydra schemas (dataclasses in the ConfigStore).
+
+``register_configs()`` stores ``track_schema`` and one schema per config group; ``conf/track.yaml``
+lists ``track_schema`` first in its defaults, so every group file is merged into a typed node and a
+mistyped key or a value of the wrong type fails at start-up with Hydra's own message.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+__all__ = ["ModelConf", "MarkersConf", "GainsConf", "DataConf", "SolverConf", "SweepConf", "TrackConf",
+           "register_configs"]
+
+
+@dataclass
+class ModelConf:
+    stature: float = 1.741  # [m]
+    mass: float = 73.0  # [kg]
+    sex: str = "male"
+    root: str = "floating"
+    markerset: str = "cmu41"
+    segment_scale: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class MarkersConf:
+    levels: list[list[str]] = field(default_factory=lambda: [["RSHO", "LWRA"], ["LELB", "RWRA"]])
+
+
+@dataclass
+class GainsConf:
+    kp: Any = 400.0  # [1/s^2] one value or one per level
+    kv: Any = 40.0  # [1/s]
+    posture_kp: float = 4.0
+    posture_kv: float = 4.0
+
+
+@dataclass
+class DataConf:
+    kind: str = "tai_chi"  # tai_chi | c3d | trc
+    duration: float = 20.0
+    rate: float = 60.0
+    period: float = 8.0
+    noise_mm: float = 0.0
+    gaps: int = 0
+    gap_length: float = 0.3
+    seed: int = 0
+    gen_scale: float = 1.0
+    path: Optional[str] = None  # noqa: UP045 (OmegaConf needs typing.Optional)
+    mapping: Optional[str] = None  # noqa: UP045
+    first_frame: int = 0
+    last_frame: Optional[int] = None  # noqa: UP045
+
+
+@dataclass
+class SolverConf:
+    name: str = "dmc"
+    dt: float = 0.001
+    settle: float = 1.0
+    chunk: int = 256
+    cutoff_hz: Optional[float] = None  # noqa: UP045
+    max_gap: float = 0.1
+    vmax: float = 1.0
+    sr_eps: float = 1e-5
+    sr_damp: float = 1e-2
+    joint_limits: bool = False
+    qd_limit: float = 100.0
+    init: str = "lsq"
+    nominal: str = "initial"
+    iterations: int = 30  # IK baseline: Gauss-Newton iterations per frame
+    ik_damping: float = 1e-3
+
+
+@dataclass
+class SweepConf:
+    """Values swept inside one job (their cartesian product becomes the trial axis)."""
+
+    kp: Optional[list[float]] = None  # noqa: UP045  [1/s^2], every level
+    kv: Optional[list[float]] = None  # noqa: UP045  [1/s]
+    kv_ratio: Optional[list[float]] = None  # noqa: UP045  kv = ratio * sqrt(kp) (2 = critical damping)
+    posture_kp: Optional[list[float]] = None  # noqa: UP045
+    posture_kv: Optional[list[float]] = None  # noqa: UP045
+    orderings: Optional[str] = None  # noqa: UP045  'permutations': every order of markers.levels
+    groupings: Optional[str] = None  # noqa: UP045  'ordered_partitions': every grouping+order of the markers
+    alternatives: Optional[list[list[list[str]]]] = None  # noqa: UP045  explicit hierarchies
+    stature_scale: Optional[list[float]] = None  # noqa: UP045  global scale of the reconstruction model
+    segment_scale: Optional[dict[str, list[float]]] = None  # noqa: UP045  per-segment length factors
+    seeds: Optional[list[int]] = None  # noqa: UP045  noise/gap seeds of synthetic data
+
+
+@dataclass
+class TrackConf:
+    model: ModelConf = field(default_factory=ModelConf)
+    markers: MarkersConf = field(default_factory=MarkersConf)
+    gains: GainsConf = field(default_factory=GainsConf)
+    data: DataConf = field(default_factory=DataConf)
+    solver: SolverConf = field(default_factory=SolverConf)
+    sweep: SweepConf = field(default_factory=SweepConf)
+    device: str = "auto"
+    dtype: str = "float32"
+    plots: bool = True
+    plot_trial: int = 0
+    animate: bool = False
+    animate_fps: float = 15.0
+    results: str = "results.h5"
+
+
+def register_configs() -> None:
+    """Put the schemas into Hydra's ConfigStore (idempotent)."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    cs.store(name="track_schema", node=TrackConf)
+    for group, node in (("model", ModelConf), ("markers", MarkersConf), ("gains", GainsConf), ("data", DataConf),
+                        ("solver", SolverConf), ("sweep", SweepConf)):
+        cs.store(group=group, name="schema", node=node)

@@ -1,0 +1,119 @@
+"""Gather the results of a multirun: one table of per-trial summary metrics (CSV and HDF5).
+
+Only complete files count (``complete`` attribute set, written under the final name); a job
+killed mid-run leaves at most a ``*.partial`` file, which is skipped and reported.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import warnings
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+__all__ = ["find_results", "gather", "write_table"]
+
+
+def find_results(root: str) -> tuple[list[Path], list[Path]]:
+    """(complete result files, incomplete ones) under ``root``."""
+    complete, incomplete = [], []
+    for p in sorted(Path(root).rglob("*.h5*")):
+        if p.name.endswith(".partial"):
+            incomplete.append(p)
+            continue
+        if p.suffix != ".h5":
+            continue
+        try:
+            with h5py.File(p, "r") as f:
+                (complete if f.attrs.get("complete", False) and "q" in f else incomplete).append(p)
+        except OSError:
+            incomplete.append(p)
+    return complete, incomplete
+
+
+def _rows(path: Path, t0: float) -> list[dict]:
+    with h5py.File(path, "r") as f:
+        time = f["time"][()]
+        sel = time >= t0
+        err = f["marker_error"][()][:, sel]  # (T, F', M)
+        lev = f["controlled_level"][()]
+        status = [s.decode() if isinstance(s, bytes) else s for s in f["status"][()]]
+        hier = [s.decode() if isinstance(s, bytes) else s for s in f["hierarchy"][()]]
+        params = {k[len("param_"):]: f[k][()] for k in f if k.startswith("param_")}
+        info = {k: f.attrs[k] for k in f.attrs if k.startswith("info_")}
+        job_params = {}
+        for item in str(f.attrs.get("overrides", "")).split():
+            if "=" in item and not item.startswith(("hydra", "device=")):
+                k, v = item.split("=", 1)
+                try:
+                    job_params[k.lstrip("+~")] = float(v)
+                except ValueError:
+                    job_params[k.lstrip("+~")] = v
+        q_err = None
+        if "q_true" in f:
+            q_err = f["q"][()][:, sel] - f["q_true"][()][:, sel]
+        rows = []
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            rms_m = np.sqrt(np.nanmean(err * err, axis=1))  # (T, M)
+            for t in range(err.shape[0]):
+                r = {"job": str(path.parent), "file": path.name, "trial": t, "status": status[t], "hierarchy": hier[t],
+                     **job_params}
+                for k, v in params.items():
+                    x = v[t]
+                    r[k] = x.decode() if isinstance(x, bytes) else (float(x) if np.ndim(x) == 0 else x)
+                for k in range(1, int(lev[t].max()) + 1):
+                    r[f"rms_level{k}_mm"] = float(1e3 * np.sqrt(np.nanmean(rms_m[t, lev[t] == k] ** 2)))
+                r["rms_controlled_mm"] = float(1e3 * np.sqrt(np.nanmean(rms_m[t, lev[t] > 0] ** 2)))
+                r["rms_all_mm"] = float(1e3 * np.sqrt(np.nanmean(rms_m[t] ** 2)))
+                r["max_controlled_mm"] = float(1e3 * np.nanmax(err[t][:, lev[t] > 0])) if np.any(lev[t] > 0) else np.nan
+                if q_err is not None:
+                    r["joint_rms_rad"] = float(np.sqrt(np.nanmean(q_err[t] ** 2)))
+                r["wall_time_s"] = float(info.get("info_wall_time", np.nan))
+                r["device"] = str(info.get("info_device", ""))
+                rows.append(r)
+    return rows
+
+
+def gather(root: str, t0: float = 0.5) -> tuple[list[dict], list[Path]]:
+    """Per-trial rows of every complete results file under ``root`` (metrics after ``t0`` s),
+    and the list of incomplete files that were skipped."""
+    complete, incomplete = find_results(root)
+    rows = []
+    for p in complete:
+        rows += _rows(p, t0)
+    return rows, incomplete
+
+
+def write_table(rows: list[dict], stem: str) -> tuple[str, str]:
+    """Write ``stem.csv`` and ``stem.h5`` (one dataset per column, on a ``row`` dimension)."""
+    cols = []
+    for r in rows:
+        for k in r:
+            if k not in cols:
+                cols.append(k)
+    csv_path, h5_path = f"{stem}.csv", f"{stem}.h5"
+    os.makedirs(os.path.dirname(os.path.abspath(stem)), exist_ok=True)
+    with open(csv_path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: r.get(k, "") for k in cols})
+    tmp = h5_path + ".partial"
+    with h5py.File(tmp, "w") as f:
+        rid = f.create_dataset("row", data=np.arange(len(rows)))
+        rid.make_scale("row")
+        for k in cols:
+            vals = [r.get(k) for r in rows]
+            if all(isinstance(v, (int, float, np.integer, np.floating)) for v in vals):
+                ds = f.create_dataset(k, data=np.asarray(vals, np.float64))
+            else:
+                ds = f.create_dataset(k, data=np.array(["" if v is None else str(v) for v in vals], dtype=object),
+                                      dtype=h5py.string_dtype())
+            ds.dims[0].attach_scale(rid)
+        f.attrs["complete"] = True
+    os.replace(tmp, h5_path)
+    return csv_path, h5_path

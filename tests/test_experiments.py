@@ -1,0 +1,103 @@
+"""Experiments: structured configs, sweeps as one batch, multirun with joblib and submitit_local,
+gathering, and what an interrupted job leaves behind."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+
+from conftest import ROOT
+from mdcwarp.experiment import build_job, expand_trials, ordered_partitions, register_configs
+from mdcwarp.io import gather
+
+TRACK = str(ROOT / "experiments" / "track.py")
+GATHER = str(ROOT / "experiments" / "gather.py")
+TINY = ["device=cpu", "data.duration=0.5", "plots=false", "solver.settle=0.1"]
+
+
+def _compose(overrides=()):
+    register_configs()
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
+        return compose("track", overrides=list(overrides))
+
+
+def test_sweeps_expand_into_one_batch():
+    from omegaconf import OmegaConf
+
+    cfg = OmegaConf.to_container(_compose(["+sweep=gains"]), resolve=True)
+    models, data, trials = build_job(cfg)
+    assert len(trials) == 64 and len(models) == 1 and len(data) == 1
+    assert {(t.params["kp"], t.params["kv"]) for t in trials} == {(a, b) for a in cfg["sweep"]["kp"] for b in cfg["sweep"]["kv"]}
+    cfg = OmegaConf.to_container(_compose(["+sweep=ordering"]), resolve=True)
+    _, _, trials = build_job(cfg)
+    assert len(trials) == 75 == len(ordered_partitions(["a", "b", "c", "d"]))
+    assert len({t.params["hierarchy"] for t in trials}) == 75
+    cfg = OmegaConf.to_container(_compose(["+sweep=scaling", "data.duration=0.2"]), resolve=True)
+    models, data, trials = build_job(cfg)
+    assert len(trials) == 15 and len(models) == 15
+    assert sorted({round(m.stature, 4) for m in models}) == [round(1.741 * s, 4) for s in (0.9, 0.95, 1.0, 1.05, 1.1)]
+    t, _, _ = expand_trials([["A", "B"], ["C"]], {}, {"orderings": "permutations", "kp": [1.0, 2.0]})
+    assert len(t) == 4
+
+
+@pytest.mark.parametrize("override,message", [
+    ("gains.kpp=3", "kpp"), ("solver.dt=fast", "dt"), ("model.stature=tall", "stature"), ("devcie=cpu", "devcie"),
+])
+def test_bad_override_fails_at_startup(tmp_path, override, message):
+    r = subprocess.run([sys.executable, TRACK, override, f"hydra.run.dir={tmp_path}"], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode != 0
+    assert message in r.stderr
+    assert not (tmp_path / "results.h5").exists()
+
+
+@pytest.mark.parametrize("launcher", ["local", "local_submitit"])
+def test_two_job_multirun_and_gather(tmp_path, launcher):
+    out = tmp_path / "mr"
+    r = subprocess.run([sys.executable, TRACK, "--multirun", f"hydra/launcher={launcher}", *TINY, "gains.kp=100,400",
+                        f"hydra.sweep.dir={out}"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    files = sorted(out.rglob("results.h5"))
+    assert len(files) == 2
+    kp = []
+    for f in files:
+        with h5py.File(f, "r") as h:
+            assert h.attrs["complete"]
+            kp.append(float(h.attrs["overrides"].split("gains.kp=")[1].split()[0]))
+    assert sorted(kp) == [100.0, 400.0]
+    g = subprocess.run([sys.executable, GATHER, str(out)], capture_output=True, text=True, timeout=300)
+    assert g.returncode == 0, g.stderr
+    assert (out / "gathered.csv").exists()
+    with h5py.File(out / "gathered.h5", "r") as h:
+        assert sorted(h["gains.kp"][()].tolist()) == [100.0, 400.0]
+        assert np.all(h["rms_controlled_mm"][()] < 1.0)
+    xr = pytest.importorskip("xarray")
+    with xr.open_dataset(files[0], engine="h5netcdf") as ds:
+        assert ds["marker_error"].dims == ("trial", "time", "marker")
+
+
+def test_killed_job_leaves_nothing_complete(tmp_path):
+    out = tmp_path / "killed"
+    p = subprocess.Popen([sys.executable, TRACK, "device=cpu", "data.duration=600", "plots=false",
+                          f"hydra.run.dir={out}"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                         start_new_session=True)
+    t0 = time.time()
+    seen = ""
+    while time.time() - t0 < 120:
+        line = p.stdout.readline()
+        seen += line
+        if "frames 256/" in line:  # it is stepping: kill it mid-run
+            break
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait(timeout=30)
+    assert "frames 256/" in seen, seen[-2000:]
+    (out / "fake.h5.partial").write_bytes(b"half a file")
+    rows, incomplete = gather(str(out))
+    assert rows == []
+    assert any(f.name.endswith(".partial") for f in incomplete)
