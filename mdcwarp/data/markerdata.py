@@ -58,10 +58,12 @@ class MarkerData:
         """(F, M) bool: sample present."""
         return np.all(np.isfinite(self.xyz), axis=2)
 
-    def select(self, labels) -> MarkerData:
-        """Subset of markers by label (raises naming any label the data lacks)."""
+    def select(self, labels, frames: slice | None = None) -> MarkerData:
+        """Subset of markers by label (raises naming any label the data lacks), optionally of frames."""
         idx = self.index(labels)
-        return MarkerData(list(labels), self.rate, self.xyz[:, idx], self.source, self.q_true, self.dof_names, dict(self.meta))
+        fr = frames if frames is not None else slice(None)
+        qt = None if self.q_true is None else self.q_true[fr]
+        return MarkerData(list(labels), self.rate, self.xyz[fr][:, idx], self.source, qt, self.dof_names, dict(self.meta))
 
     def index(self, labels) -> np.ndarray:
         lookup = {m: i for i, m in enumerate(self.labels)}

@@ -48,10 +48,13 @@ class DataConf:
     gap_length: float = 0.3
     seed: int = 0
     gen_scale: float = 1.0
-    path: Optional[str] = None  # noqa: UP045 (OmegaConf needs typing.Optional)
-    mapping: Optional[str] = None  # noqa: UP045
+    path: Optional[str] = None  # noqa: UP045  marker file (c3d / trc); OmegaConf needs typing.Optional
+    up: Optional[str] = None  # noqa: UP045  vertical axis of the file (default: y for TRC, from C3D)
     first_frame: int = 0
     last_frame: Optional[int] = None  # noqa: UP045
+    static: Optional[str] = None  # noqa: UP045  static trial for scaling (default: the first frames)
+    scale: bool = True  # estimate the subject's scaling and register the markers before tracking
+    register: str = "motion"  # also re-register marker offsets on the motion's first second: motion | static
 
 
 @dataclass
@@ -109,8 +112,13 @@ class TrackConf:
 
 def register_configs() -> None:
     """Put the schemas into Hydra's ConfigStore (idempotent)."""
-    from hydra.core.config_store import ConfigStore
+    from pathlib import Path
 
+    from hydra.core.config_store import ConfigStore
+    from omegaconf import OmegaConf
+
+    if not OmegaConf.has_resolver("mdcwarp_root"):  # ${mdcwarp_root:} = the project folder (data paths)
+        OmegaConf.register_new_resolver("mdcwarp_root", lambda: str(Path(__file__).resolve().parents[2]))
     cs = ConfigStore.instance()
     cs.store(name="track_schema", node=TrackConf)
     for group, node in (("model", ModelConf), ("markers", MarkersConf), ("gains", GainsConf), ("data", DataConf),

@@ -15,8 +15,10 @@ import numpy as np
 
 from ..control.tasks import ControllerSettings
 from ..data.markerdata import MarkerData
+from ..data.readers import read_markers
 from ..data.synthetic import tai_chi
 from ..model.human import Model, build_human
+from ..model.scaling import register_markers, scale_and_register, scaled_copy
 from ..sim.reconstruct import Reconstruction, SimSettings
 from .sweep import expand_trials, hierarchy_label
 
@@ -37,13 +39,20 @@ def data_from_config(dc: dict, model: Model) -> MarkerData:
         gen = model
         scale = float(dc.get("gen_scale", 1.0))
         if scale != 1.0:
-            gen = build_human(stature=model.stature * scale, mass=model.body_mass * scale ** 3, sex=model.sex,
-                              root=model.root, segment_scale=model.segment_scale, markerset="cmu41")
+            gen = scaled_copy(model, scale)
         return tai_chi(duration=float(dc.get("duration", 20.0)), rate=float(dc.get("rate", 60.0)), gen_model=gen,
                        noise_mm=float(dc.get("noise_mm", 0.0)), gaps=int(dc.get("gaps", 0)),
                        gap_length=float(dc.get("gap_length", 0.3)), seed=int(dc.get("seed", 0)),
                        period=float(dc.get("period", 8.0)))
-    raise ValueError(f"unknown data kind {kind!r}: use data=tai_chi")
+    if kind in ("c3d", "trc"):
+        path = dc.get("path")
+        if not path:
+            raise ValueError(f"data={kind} needs data.path=FILE (the marker file to reconstruct)")
+        kw = {"first_frame": int(dc.get("first_frame", 0)), "last_frame": dc.get("last_frame")}
+        if dc.get("up"):
+            kw["up"] = dc["up"]
+        return read_markers(str(path), **kw)
+    raise ValueError(f"unknown data kind {kind!r}: use data=tai_chi, data=c3d or data=trc")
 
 
 def settings_from_config(sc: dict) -> tuple[SimSettings, ControllerSettings]:
@@ -83,25 +92,38 @@ def summarize(result) -> dict:
 
 
 def build_job(cfg: dict):
-    """Models, data items and trials of a job (sweeps expanded into the trial axis)."""
-    base = cfg.get("model", {})
+    """Models, data items and trials of a job (sweeps expanded into the trial axis). For marker
+    files the subject is scaled and the markers registered first (static trial or first frames)."""
+    mc = cfg.get("model", {})
+    dc = cfg.get("data", {})
     levels = [list(lv) for lv in cfg.get("markers", {}).get("levels", [])]
     trials, model_keys, data_keys = expand_trials(levels, cfg.get("gains", {}), cfg.get("sweep"))
-    base_model = model_from_config(base)
-    models = []
-    for scale, segs in model_keys:
-        mc = dict(base)
-        mc["stature"] = float(base.get("stature", 1.741)) * scale
-        if scale != 1.0:
-            mc["mass"] = float(base.get("mass", 73.0)) * scale ** 3
-        mc["segment_scale"] = {**dict(base.get("segment_scale") or {}), **dict(segs)}
-        models.append(model_from_config(mc))
+    base_model = model_from_config(mc)
     data = []
-    for seed in data_keys:
-        dc = dict(cfg.get("data", {}))
-        if seed is not None:
-            dc["seed"] = seed
+    if dc.get("kind", "tai_chi") == "tai_chi":
+        for seed in data_keys:
+            data.append(data_from_config({**dc, **({} if seed is None else {"seed": seed})}, base_model))
+    else:
+        if any(seed is not None for seed in data_keys):
+            raise ValueError("sweep.seeds applies to synthetic data only (data=tai_chi)")
         data.append(data_from_config(dc, base_model))
+        missing = [m for m in base_model.marker_names if m not in data[0].labels]
+        unmapped = [m for m in data[0].labels if m not in base_model.marker_names]
+        if unmapped:
+            log.info("labels in %s without a model marker (ignored): %s", data[0].source, unmapped)
+        if missing:
+            log.info("model markers (%s) absent from the data: %s", mc.get("markerset", "cmu41"), missing)
+        if dc.get("scale", True):
+            static = read_markers(str(dc["static"])) if dc.get("static") else data[0].select(
+                [m for m in data[0].labels], frames=slice(0, min(10, data[0].nframes)))
+            base_model, report = scale_and_register(base_model, static, mc.get("markerset", "cmu41"),
+                                                    mass=float(mc.get("mass", 73.0)))
+            if dc.get("register", "motion") == "motion":  # re-register the offsets on the motion's first second
+                first = data[0].select(data[0].labels, frames=slice(0, max(2, int(data[0].rate))))
+                base_model, before, after = register_markers(base_model, first)
+                log.info("markers re-registered on the first second of the motion: fit RMS %.1f mm -> %.1f mm",
+                         1e3 * before, 1e3 * after)
+    models = [scaled_copy(base_model, scale, dict(segs)) for scale, segs in model_keys]
     return models, data, trials
 
 
@@ -143,6 +165,11 @@ def run_track(cfg: dict, outdir: str, config_yaml: str = "", overrides: list[str
         for k in sorted(keys):
             if k == "stature_scale" or k.startswith("scale_"):
                 figs += save(sweep_plots.plot_scale_curve(rows, k), os.path.join(outdir, f"sweep_{k}"))
+    from ..io.opensim import write_mot
+
+    mt = int(cfg.get("plot_trial", 0)) if best is None or len(rows) == 1 else best["trial"]
+    figs.append(write_mot(os.path.join(outdir, f"motion_trial{mt}.mot"), result.time, result.q[mt], result.dof_names,
+                          models[trials[mt].model].dof_type, name=f"mdcwarp trial {mt}"))
     if cfg.get("animate", False):
         from ..plot.animate import animate_trial
 
@@ -155,5 +182,5 @@ def run_track(cfg: dict, outdir: str, config_yaml: str = "", overrides: list[str
     if best is not None:
         log.info("best trial %d %s: RMS controlled-marker error after 0.5 s %.4f mm (%s)", best["trial"], best["params"],
                  best["rms_controlled_mm"], {k: round(v, 4) for k, v in best.items() if k.startswith("rms_level")})
-    log.info("wrote %s and %d figure file(s) in %s", path, len(figs), outdir)
+    log.info("wrote %s and %d figure/motion file(s) in %s", path, len(figs), outdir)
     return summary

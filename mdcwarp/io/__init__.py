@@ -2,5 +2,7 @@
 
 from .gather import find_results, gather, write_table
 from .hdf5 import SCHEMA_VERSION, VARIABLES, read_result, write_result
+from .opensim import write_mot
 
-__all__ = ["SCHEMA_VERSION", "VARIABLES", "read_result", "write_result", "find_results", "gather", "write_table"]
+__all__ = ["SCHEMA_VERSION", "VARIABLES", "read_result", "write_result", "find_results", "gather", "write_table",
+           "write_mot"]

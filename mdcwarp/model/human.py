@@ -49,7 +49,7 @@ def load_markerset(name_or_path: str = "cmu41") -> MarkerSet:
         try:
             text = resources.files("mdcwarp.model").joinpath(f"markersets/{name_or_path}.yaml").read_text()
         except FileNotFoundError:
-            raise ValueError(f"unknown marker set {name_or_path!r}: bundled sets are 'cmu41'; or pass a .yaml path") from None
+            raise ValueError(f"unknown marker set {name_or_path!r}: bundled sets are cmu41, delaware; or pass a .yaml path") from None
         doc = yaml.safe_load(text)
     labels, segs, offs = [], [], []
     for label, spec in doc["markers"].items():

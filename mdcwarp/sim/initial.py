@@ -58,3 +58,32 @@ def least_squares_posture(dyn: Dynamics, targets: np.ndarray, weights: np.ndarra
             break
     rms = np.sqrt((w3 * r * r).sum(1) / np.maximum(w3.sum(1), 1e-12))
     return q, rms
+
+
+def rigid_yaw_start(dyn: Dynamics, targets: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """(T, n) zero pose with the floating root turned (yaw) and moved so that the model's markers
+    best match ``targets`` (weighted 2-D Procrustes about the vertical, mean height). With a fixed
+    root it returns zeros. The least-squares posture then starts from this guess."""
+    model = dyn.models[0]
+    T = weights.shape[0]
+    q = np.zeros((T, model.n))
+    if model.root != "floating":
+        return q
+    x0 = dyn.marker_positions(q)  # (T, M, 3)
+    base = np.array([[0.0, 0.0, dyn.models[v].root_height] for v in dyn.model_id.numpy()])
+    for t in range(T):
+        w = weights[t]
+        if w.sum() <= 0:
+            continue
+        a = x0[t] - base[t]
+        b = np.nan_to_num(targets[t])
+        wa = (w[:, None] * a).sum(0) / w.sum()
+        wb = (w[:, None] * b).sum(0) / w.sum()
+        A, B = a - wa, b - wb
+        H = (w[:, None, None] * A[:, :2, None] * B[:, None, :2]).sum(0)
+        yaw = np.arctan2(H[0, 1] - H[1, 0], H[0, 0] + H[1, 1]) if w.sum() >= 2 else 0.0
+        c, s = np.cos(yaw), np.sin(yaw)
+        Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        q[t, :3] = wb - Rz @ wa
+        q[t, 3] = yaw
+    return q

@@ -315,20 +315,17 @@ class Reconstruction:
         if self.sim.init == "nominal" and m0.root != "floating":
             return q
         from ..dynamics.batch import Dynamics
-        from .initial import least_squares_posture
+        from .initial import least_squares_posture, rigid_yaw_start
 
         dyn = Dynamics(self.models, trials=T, model_id=[tr.model for tr in self.trials], dtype="float64", device="cpu")
-        x0 = dyn.marker_positions(q)  # (T, M, 3) at the zero pose
         targets = self._coef0[[tr.data for tr in self.trials]]  # (T, M, 3) first-frame goals
         valid0 = self.goal_valid[[tr.data for tr in self.trials], 0]  # (T, M)
         controlled = np.zeros_like(valid0)
         for t, tr in enumerate(self.trials):
             controlled[t, [m0.marker_names.index(m) for lev in tr.tasks.levels for m in lev]] = True
         use = valid0 & controlled if self.sim.init in ("nominal", "lsq_controlled") else valid0
-        if m0.root == "floating":  # translate the root onto the centroid of the markers used
-            for t in range(T):
-                if use[t].any():
-                    q[t, :3] = targets[t, use[t]].mean(0) - x0[t, use[t]].mean(0)
+        if m0.root == "floating":  # turn and move the root onto the markers used (rigid, about the vertical)
+            q = rigid_yaw_start(dyn, targets, use.astype(float))
         if self.sim.init == "nominal":
             return q
         q, rms = least_squares_posture(dyn, targets, use.astype(float), q)

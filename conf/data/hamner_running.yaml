@@ -1,0 +1,7 @@
+# Hamner et al. (2010) subject 02 running (60 Hz, Delaware marker set), scaled from its static trial.
+# Use with: model.markerset=delaware markers=delaware
+defaults:
+  - trc
+  - _self_
+path: ${oc.env:MDCWARP_SHARED_DATA,${mdcwarp_root:}/../shared/data}/opensim/Hamner/subject02_running.trc
+static: ${oc.env:MDCWARP_SHARED_DATA,${mdcwarp_root:}/../shared/data}/opensim/Hamner/subject02_static.trc

@@ -1,0 +1,144 @@
+"""Marker-file readers against values read independently of them (raw C3D bytes, TRC text)."""
+
+import struct
+import warnings
+
+import numpy as np
+import pytest
+
+from mdcwarp.data import MarkerFileError, read_c3d, read_markers, read_trc
+
+
+def _raw_c3d(path):
+    """Minimal independent C3D parse: header words, point data of float files (Intel or DEC)."""
+    b = open(path, "rb").read()
+    proc = b[(b[0] - 1) * 512 + 3]  # 84 Intel, 85 DEC
+
+    def f32(off):
+        raw = b[off:off + 4]
+        if proc == 85:  # DEC (VAX F): swap the 16-bit halves, read as IEEE, divide by 4
+            return struct.unpack("<f", raw[2:4] + raw[0:2])[0] / 4.0
+        return struct.unpack("<f", raw)[0]
+
+    w = struct.unpack("<10H", b[:20])
+    npts, analog, first, last, start = w[1], w[2], w[3], w[4], w[8]
+    scale, rate = f32(12), f32(20)
+    nframes = last - first + 1
+    base = (start - 1) * 512
+    if scale < 0:  # float storage: x, y, z, residual word as 4-byte floats
+        stride = 4 * (4 * npts + analog)
+        if proc == 85:
+            raw = np.frombuffer(b[base: base + stride * nframes], dtype="<u2").reshape(nframes, -1)[:, : 8 * npts]
+            block = raw.reshape(nframes, -1, 2)[:, :, ::-1].copy().view("<f4").reshape(nframes, -1) / 4.0
+        else:
+            block = np.frombuffer(b[base: base + stride * nframes], dtype="<f4").reshape(nframes, -1)[:, : 4 * npts]
+        data = block.reshape(nframes, npts, 4).astype(np.float64)
+    else:  # 16-bit integer storage scaled by `scale`; a negative residual word marks a gap
+        stride = 2 * (4 * npts + analog)
+        block = np.frombuffer(b[base: base + stride * nframes], dtype="<i2").reshape(nframes, -1)[:, : 4 * npts]
+        data = block.reshape(nframes, npts, 4).astype(np.float64)
+        data[..., :3] *= scale
+    return dict(npts=npts, nframes=nframes, rate=rate, data=data)
+
+
+def test_cmu_85_02(shared_data):
+    p = str(shared_data / "cmu" / "85_02.c3d")
+    raw = _raw_c3d(p)
+    d = read_c3d(p)
+    assert d.nframes == raw["nframes"] == 810
+    assert d.rate == raw["rate"] == 120.0
+    assert len(d.labels) == raw["npts"] == 41 and "LFWT" in d.labels and not any(":" in x for x in d.labels)
+    assert d.valid.all() and np.all(raw["data"][..., 3] >= 0)
+    # millimetres -> metres, z up kept
+    np.testing.assert_allclose(d.xyz, raw["data"][..., :3] * 1e-3, rtol=0, atol=1e-9)
+
+
+def test_bmc_gait_gaps_and_duplicates(shared_data):
+    p = str(shared_data / "bmc" / "Gait.c3d")
+    raw = _raw_c3d(p)
+    with pytest.warns(UserWarning, match="duplicate marker labels"):
+        d = read_c3d(p)
+    assert d.nframes == raw["nframes"] == 487
+    assert d.rate == pytest.approx(raw["rate"]) and d.rate == 100.0
+    assert raw["npts"] == 33 and len(d.labels) == 27
+    assert sorted(d.meta["duplicates"]) == ["LANK", "LFOO", "LKNE", "RANK", "RFOO", "RKNE"]
+    invalid_raw = raw["data"][..., 3] < 0  # (F, 33)
+    import ezc3d
+
+    labels = [s.strip() for s in ezc3d.c3d(p)["parameters"]["POINT"]["LABELS"]["value"]]
+    first = [labels.index(lb) for lb in d.labels]
+    np.testing.assert_array_equal(~d.valid, invalid_raw[:, first])
+    assert 0.55 < (~d.valid).mean() < 0.65
+
+
+def test_hamner_trc(shared_data):
+    p = shared_data / "opensim" / "Hamner" / "subject02_running.trc"
+    lines = p.read_text().splitlines()
+    rows = [ln.split("\t") for ln in lines[5:] if ln.strip()]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # L.Bicep is all zeros in this file: dropped with a warning
+        d = read_trc(str(p))
+    assert d.nframes == len(rows) == 600 and d.rate == 60.0
+    assert "L.Bicep" not in d.labels and len(d.labels) == 40
+    names = [x for x in lines[3].split("\t")[2:] if x.strip()]
+    j = names.index("R.ASIS")
+    x, y, z = (float(v) * 1e-3 for v in rows[10][2 + 3 * j: 5 + 3 * j])
+    # OpenSim frame (x forward, y up, z right) -> model frame (x forward, y left, z up)
+    np.testing.assert_allclose(d.xyz[10, d.labels.index("R.ASIS")], [x, -z, y], atol=1e-12)
+    assert d.xyz[:, :, 2].mean() > 0.5  # heights are positive in the model frame
+
+
+def test_bad_files(tmp_path, shared_data):
+    trunc = tmp_path / "trunc.c3d"
+    trunc.write_bytes((shared_data / "cmu" / "85_02.c3d").read_bytes()[:3000])
+    with pytest.raises(MarkerFileError, match="trunc.c3d"):
+        read_c3d(str(trunc))
+    fake = tmp_path / "fake.c3d"
+    fake.write_text("this is not a c3d file\n" * 50)
+    with pytest.raises(MarkerFileError, match="not a C3D file"):
+        read_markers(str(fake))
+    with pytest.raises(MarkerFileError, match="no such file"):
+        read_markers(str(tmp_path / "missing.trc"))
+    with pytest.raises(MarkerFileError, match="unknown marker file type"):
+        read_markers(str(tmp_path / "x.csv"))
+
+
+def _trc(path, header_line3="60\t60\t3\t2\tmm\t60\t1\t3", names="A\t\t\tB", rows=None):
+    rows = rows or ["1\t0.0\t1\t2\t3\t4\t5\t6", "2\t0.017\t1\t2\t3\tNaN\tNaN\tNaN", "3\t0.033\t1\t2\t3\t4\t5\t6"]
+    text = ["PathFileType\t4\t(X/Y/Z)\tx.trc", "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
+            header_line3, "Frame#\tTime\t" + names, "\t\tX1\tY1\tZ1\tX2\tY2\tZ2", ""] + rows
+    path.write_text("\n".join(text) + "\n")
+    return str(path)
+
+
+def test_trc_header_and_gaps(tmp_path):
+    d = read_trc(_trc(tmp_path / "ok.trc"))
+    assert d.labels == ["A", "B"] and d.nframes == 3
+    np.testing.assert_array_equal(d.valid[:, 1], [True, False, True])
+    with pytest.raises(MarkerFileError, match="broken TRC header"):
+        read_trc(_trc(tmp_path / "bad.trc", header_line3="sixty\t60\t3\t2\tmm"))
+    with pytest.raises(MarkerFileError, match="header says 3 markers"):
+        read_trc(_trc(tmp_path / "bad2.trc", header_line3="60\t60\t3\t3\tmm\t60\t1\t3"))
+
+
+def test_all_nan_marker_is_dropped_with_a_warning(tmp_path):
+    rows = ["1\t0.0\t1\t2\t3\t\t\t", "2\t0.017\t1\t2\t3\t\t\t", "3\t0.033\t1\t2\t3\t0\t0\t0"]
+    with pytest.warns(UserWarning, match=r"\['B'\] have no valid sample"):
+        d = read_trc(_trc(tmp_path / "nan.trc", rows=rows))
+    assert d.labels == ["A"]
+
+
+def test_c3d_without_points(tmp_path):
+    """An analog-only C3D (EMG, no markers) is refused with a clear message."""
+    ezc3d = pytest.importorskip("ezc3d")
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = np.array([100.0])
+    c["parameters"]["ANALOG"]["RATE"]["value"] = np.array([100.0])
+    c["parameters"]["ANALOG"]["LABELS"]["value"] = ("emg",)
+    c["parameters"]["ANALOG"]["USED"]["value"] = np.array([1])
+    c["data"]["analogs"] = np.random.default_rng(0).random((1, 1, 50))
+    c["data"]["points"] = np.zeros((4, 0, 50))
+    p = str(tmp_path / "emg_only.c3d")
+    c.write(p)
+    with pytest.raises(MarkerFileError, match="no point"):
+        read_c3d(p)
