@@ -308,31 +308,40 @@ class Reconstruction:
         self.reset()
 
     def initial_q(self) -> np.ndarray:
-        """(T, n) start posture (see ``SimSettings.init``)."""
+        """(T, n) start posture (see ``SimSettings.init``), computed once per distinct
+        (model variant, data item, controlled markers) and shared by the trials that have it."""
         m0 = self.models[0]
         T = self.T
-        q = np.zeros((T, m0.n))
-        if self.sim.init == "nominal" and m0.root != "floating":
-            return q
-        from ..dynamics.batch import Dynamics
-        from .initial import least_squares_posture, rigid_yaw_start
+        keys = []
+        for tr in self.trials:
+            used = tuple(sorted(m for lev in tr.tasks.levels for m in lev)) if self.sim.init != "lsq" else ()
+            keys.append((tr.model, tr.data, used))
+        uniq = list(dict.fromkeys(keys))
+        first = [keys.index(k) for k in uniq]
+        q = np.zeros((len(uniq), m0.n))
+        if not (self.sim.init == "nominal" and m0.root != "floating"):
+            from ..dynamics.batch import Dynamics
+            from .initial import least_squares_posture, rigid_yaw_start
 
-        dyn = Dynamics(self.models, trials=T, model_id=[tr.model for tr in self.trials], dtype="float64", device="cpu")
-        targets = self._coef0[[tr.data for tr in self.trials]]  # (T, M, 3) first-frame goals
-        valid0 = self.goal_valid[[tr.data for tr in self.trials], 0]  # (T, M)
-        controlled = np.zeros_like(valid0)
-        for t, tr in enumerate(self.trials):
-            controlled[t, [m0.marker_names.index(m) for lev in tr.tasks.levels for m in lev]] = True
-        use = valid0 & controlled if self.sim.init in ("nominal", "lsq_controlled") else valid0
-        if m0.root == "floating":  # turn and move the root onto the markers used (rigid, about the vertical)
-            q = rigid_yaw_start(dyn, targets, use.astype(float))
-        if self.sim.init == "nominal":
-            return q
-        q, rms = least_squares_posture(dyn, targets, use.astype(float), q)
-        self.init_rms = rms
-        log.info("start posture: least squares on the first frame (%s markers), RMS residual %.2f mm (median over trials)",
-                 "controlled" if self.sim.init == "lsq_controlled" else "all present", 1e3 * float(np.median(rms)))
-        return q
+            dyn = Dynamics(self.models, trials=len(uniq), model_id=[k[0] for k in uniq], dtype="float64", device="cpu")
+            targets = self._coef0[[k[1] for k in uniq]]  # (U, M, 3) first-frame goals
+            valid0 = self.goal_valid[[k[1] for k in uniq], 0]  # (U, M)
+            use = valid0.copy()
+            if self.sim.init in ("nominal", "lsq_controlled"):
+                controlled = np.zeros_like(valid0)
+                for u, t in enumerate(first):
+                    tr = self.trials[t]
+                    controlled[u, [m0.marker_names.index(m) for lev in tr.tasks.levels for m in lev]] = True
+                use &= controlled
+            if m0.root == "floating":  # turn and move the root onto the markers used (rigid, about the vertical)
+                q = rigid_yaw_start(dyn, targets, use.astype(float))
+            if self.sim.init != "nominal":
+                q, rms = least_squares_posture(dyn, targets, use.astype(float), q)
+                self.init_rms = rms
+                log.info("start posture: least squares on the first frame (%s markers), RMS residual %.2f mm (median over "
+                         "%d distinct start(s))", "controlled" if self.sim.init == "lsq_controlled" else "all present",
+                         1e3 * float(np.median(rms)), len(uniq))
+        return q[[uniq.index(k) for k in keys]]
 
     def reset(self, q0: np.ndarray | None = None):
         """Put every trial back at its start posture, step 0, status ok. The nominal posture of the

@@ -1,0 +1,187 @@
+"""GPU throughput: the whole direct-marker-control step and the dynamics chain at many trials,
+side by side with mujoco_warp's smooth-dynamics chain and step (same process, same GPU).
+
+Prints JSON lines (one per configuration) and a table. Usage:
+    python benchmarks/gpu_throughput.py [--device cuda:0] [--trials 1024 8192 32768 131072]
+        [--repeats 5] [--no-mujoco-warp] [--frames 4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import warp as wp
+import yaml
+
+from mdcwarp._warp import init, resolve_device
+from mdcwarp.control import PAPER_LEVELS, TaskSpec
+from mdcwarp.data import tai_chi
+from mdcwarp.dynamics import Dynamics, alloc
+from mdcwarp.model import PAPER_MARKERS, build_human
+from mdcwarp.sim import Reconstruction, SimSettings, Trial
+
+FULL41 = yaml.safe_load((Path(__file__).resolve().parents[1] / "conf" / "markers" / "full41.yaml").read_text())["levels"]
+
+
+def struct_bytes(*structs) -> int:
+    """Device bytes held by the arrays of Warp structs (views of one allocation counted once)."""
+    seen, total = set(), 0
+    for s in structs:
+        for name in dir(s):
+            if name.startswith("_"):
+                continue
+            a = getattr(s, name, None)
+            if isinstance(a, wp.array) and a.ptr is not None and a.ptr not in seen:
+                seen.add(a.ptr)
+                total += a.capacity
+    return total
+
+
+def timed(fn, repeats, device):
+    fn()
+    wp.synchronize_device(device)
+    ts = []
+    for _ in range(repeats):
+        wp.synchronize_device(device)
+        t0 = time.perf_counter()
+        fn()
+        wp.synchronize_device(device)
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts), min(ts)
+
+
+def dmc_step(device, T, levels, name, repeats, frames, data):
+    model = build_human()
+    rec = Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * T, device=device,
+                         sim=SimSettings(settle=0.0, chunk=max(frames, 1), init="nominal"))
+    wp.load_module(rec.ns.step_kernel.module, device=rec.device)
+    nsteps = frames * rec.spf
+    graph = None
+    if str(device).startswith("cuda"):
+        rec.step(nsteps)
+        with wp.ScopedCapture(device=rec.device) as cap:
+            rec.step(nsteps)
+        graph = cap.graph
+    run = (lambda: wp.capture_launch(graph)) if graph is not None else (lambda: rec.step(nsteps))
+    med, best = timed(run, repeats, rec.device)
+    mem = struct_bytes(rec.mdl, rec.state, rec.work, rec.cwork, rec.tasks, rec.goals, rec.rec)
+    st = rec.state.status.numpy()
+    return dict(bench="dmc_step", hierarchy=name, device=rec.device, dtype="float32", trials=T, dof=model.n,
+                markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=med / (nsteps * T),
+                min_s_per_trial_step=best / (nsteps * T), trial_steps_per_s=nsteps * T / med,
+                bytes_per_trial=mem / T, steps_per_launch=nsteps, graph=graph is not None, diverged=int((st == 1).sum()),
+                repeats=repeats)
+
+
+def dynamics_chain(device, T, markers, repeats, steps=20):
+    model = build_human()
+    dyn = Dynamics(model, trials=T, dtype="float32", device=device)
+    rng = np.random.default_rng(0)
+    q = dyn._arr(rng.uniform(-0.3, 0.3, (T, model.n)), (T, model.n), "q")
+    qd = dyn._arr(rng.uniform(-1, 1, (T, model.n)), (T, model.n), "qd")
+    tau = dyn._arr(rng.uniform(-1, 1, (T, model.n)), (T, model.n), "tau")
+    idx = dyn._marker_idx(markers)
+    ns = dyn.ns
+    x = alloc((T, len(idx)), ns.vec3, dyn.device)
+    xdd = alloc((T, len(idx)), ns.vec3, dyn.device)
+    J = alloc((T, 3 * len(idx), model.n), ns.scalar, dyn.device)
+    qdd = alloc((T, model.n), ns.scalar, dyn.device)
+    mk = wp.array(idx, dtype=wp.int32, device=dyn.device)
+    inputs = [dyn.mdl, dyn.model_id, q, qd, tau, dyn.work, mk, x, xdd, J, qdd]
+    wp.launch(ns.dynamics_chain_kernel, dim=T, inputs=inputs, device=dyn.device)
+    with wp.ScopedCapture(device=dyn.device) as cap:
+        for _ in range(steps):
+            wp.launch(ns.dynamics_chain_kernel, dim=T, inputs=inputs, device=dyn.device)
+    med, best = timed(lambda: wp.capture_launch(cap.graph), repeats, dyn.device)
+    return dict(bench="dynamics_chain", device=dyn.device, dtype="float32", trials=T, dof=model.n, markers=len(idx),
+                levels=0, median_s_per_trial_step=med / (steps * T), min_s_per_trial_step=best / (steps * T),
+                repeats=repeats)
+
+
+def mujoco_warp_anchor(device, T, repeats, steps=20):
+    import mujoco
+    import mujoco_warp as mjw
+    from mujoco_warp import test_data
+
+    path = Path(test_data.__file__).parent / "humanoid" / "humanoid.xml"
+    mjm = mujoco.MjModel.from_xml_path(str(path))
+    mjd = mujoco.MjData(mjm)
+    if mjm.nkey:
+        mujoco.mj_resetDataKeyframe(mjm, mjd, 0)
+    mujoco.mj_forward(mjm, mjd)
+    with wp.ScopedDevice(device):
+        m = mjw.put_model(mjm)
+        d = mjw.put_data(mjm, mjd, nworld=T)
+
+        def chain():
+            mjw.kinematics(m, d)
+            mjw.com_pos(m, d)
+            mjw.crb(m, d)
+            mjw.factor_m(m, d)
+            mjw.com_vel(m, d)
+            mjw.rne(m, d)
+
+        out = []
+        for name, fn in (("mjw_smooth_chain", chain), ("mjw_step", lambda: mjw.step(m, d))):
+            fn()
+            with wp.ScopedCapture() as cap:
+                for _ in range(steps):
+                    fn()
+            med, best = timed(lambda g=cap.graph: wp.capture_launch(g), repeats, device)
+            out.append(dict(bench=name, device=device, trials=T, dof=int(mjm.nv), markers=0, levels=0,
+                            median_s_per_trial_step=med / (steps * T), min_s_per_trial_step=best / (steps * T),
+                            repeats=repeats, version=getattr(mjw, "__version__", "?")))
+    return out
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--device", default="cuda:0")
+    p.add_argument("--trials", type=int, nargs="+", default=[1024, 8192, 32768, 131072])
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--frames", type=int, default=4, help="capture frames (x17 steps) per timed launch")
+    p.add_argument("--no-mujoco-warp", action="store_true")
+    p.add_argument("--only", default=None, help="comma list of benches to run")
+    a = p.parse_args(argv)
+    init()
+    dev = resolve_device(a.device)
+    data = tai_chi(duration=4.0)
+    rows = []
+    only = set(a.only.split(",")) if a.only else None
+
+    def emit(r):
+        rows.append(r)
+        print(json.dumps(r), flush=True)
+
+    for T in a.trials:
+        if not a.no_mujoco_warp and (only is None or "mjw" in only):
+            try:
+                for r in mujoco_warp_anchor(dev, T, a.repeats):
+                    emit(r)
+            except Exception as e:  # report, keep going: the anchor is optional
+                emit(dict(bench="mjw", device=dev, trials=T, error=repr(e)))
+        if only is None or "chain" in only:
+            emit(dynamics_chain(dev, T, list(PAPER_MARKERS), a.repeats))
+        for name, levels in (("paper", [list(x) for x in PAPER_LEVELS]), ("full41", FULL41)):
+            if only is None or name in only:
+                emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data))
+    print("\nbench                 hierarchy  trials   ns/trial-step   ratio to mjw chain / step")
+    for r in rows:
+        if "median_s_per_trial_step" not in r:
+            continue
+        ref = {x["bench"]: x["median_s_per_trial_step"] for x in rows if x.get("trials") == r["trials"] and
+               x.get("bench", "").startswith("mjw") and "median_s_per_trial_step" in x}
+        rat = ""
+        if ref and not r["bench"].startswith("mjw"):
+            rat = f"{r['median_s_per_trial_step'] / ref.get('mjw_smooth_chain', np.nan):6.2f} / " \
+                  f"{r['median_s_per_trial_step'] / ref.get('mjw_step', np.nan):6.2f}"
+        print(f"{r['bench']:21s} {r.get('hierarchy', ''):9s} {r['trials']:7d} {1e9 * r['median_s_per_trial_step']:12.1f}   {rat}")
+
+
+if __name__ == "__main__":
+    main()
