@@ -38,7 +38,7 @@ def struct_bytes(*structs) -> int:
             a = getattr(s, name, None)
             if isinstance(a, wp.array) and a.ptr is not None and a.ptr not in seen:
                 seen.add(a.ptr)
-                total += a.capacity
+                total += a.size * wp.types.type_size_in_bytes(a.dtype)
     return total
 
 
@@ -55,7 +55,7 @@ def timed(fn, repeats, device):
     return statistics.median(ts), min(ts)
 
 
-def dmc_step(device, T, levels, name, repeats, frames, data):
+def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256):
     model = build_human()
     rec = Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * T, device=device,
                          sim=SimSettings(settle=0.0, chunk=max(frames, 1), init="nominal"))
@@ -63,11 +63,11 @@ def dmc_step(device, T, levels, name, repeats, frames, data):
     nsteps = frames * rec.spf
     graph = None
     if str(device).startswith("cuda"):
-        rec.step(nsteps)
+        rec.step(nsteps, block_dim)
         with wp.ScopedCapture(device=rec.device) as cap:
-            rec.step(nsteps)
+            rec.step(nsteps, block_dim)
         graph = cap.graph
-    run = (lambda: wp.capture_launch(graph)) if graph is not None else (lambda: rec.step(nsteps))
+    run = (lambda: wp.capture_launch(graph)) if graph is not None else (lambda: rec.step(nsteps, block_dim))
     med, best = timed(run, repeats, rec.device)
     mem = struct_bytes(rec.mdl, rec.state, rec.work, rec.cwork, rec.tasks, rec.goals, rec.rec)
     st = rec.state.status.numpy()
@@ -75,7 +75,7 @@ def dmc_step(device, T, levels, name, repeats, frames, data):
                 markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=med / (nsteps * T),
                 min_s_per_trial_step=best / (nsteps * T), trial_steps_per_s=nsteps * T / med,
                 bytes_per_trial=mem / T, steps_per_launch=nsteps, graph=graph is not None, diverged=int((st == 1).sum()),
-                repeats=repeats)
+                repeats=repeats, block_dim=block_dim)
 
 
 def dynamics_chain(device, T, markers, repeats, steps=20):
@@ -147,10 +147,11 @@ def main(argv=None):
     p.add_argument("--frames", type=int, default=4, help="capture frames (x17 steps) per timed launch")
     p.add_argument("--no-mujoco-warp", action="store_true")
     p.add_argument("--only", default=None, help="comma list of benches to run")
+    p.add_argument("--block-dim", type=int, nargs="+", default=[256], help="thread-block sizes of the step kernel")
     a = p.parse_args(argv)
     init()
     dev = resolve_device(a.device)
-    data = tai_chi(duration=4.0)
+    data = tai_chi(duration=4.0, device=dev)
     rows = []
     only = set(a.only.split(",")) if a.only else None
 
@@ -169,7 +170,8 @@ def main(argv=None):
             emit(dynamics_chain(dev, T, list(PAPER_MARKERS), a.repeats))
         for name, levels in (("paper", [list(x) for x in PAPER_LEVELS]), ("full41", FULL41)):
             if only is None or name in only:
-                emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data))
+                for bd in a.block_dim:
+                    emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, bd))
     print("\nbench                 hierarchy  trials   ns/trial-step   ratio to mjw chain / step")
     for r in rows:
         if "median_s_per_trial_step" not in r:

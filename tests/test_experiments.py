@@ -101,3 +101,17 @@ def test_killed_job_leaves_nothing_complete(tmp_path):
     rows, incomplete = gather(str(out))
     assert rows == []
     assert any(f.name.endswith(".partial") for f in incomplete)
+
+
+def test_stick_figure_animation(tmp_path):
+    from mdcwarp.control import TaskSpec
+    from mdcwarp.data import tai_chi
+    from mdcwarp.model import build_human
+    from mdcwarp.plot.animate import animate_trial
+    from mdcwarp.sim import Reconstruction, Trial
+
+    model = build_human()
+    res = Reconstruction(model, tai_chi(duration=1.0), [Trial(TaskSpec())], device="cpu").run(progress=False)
+    p = animate_trial(res, model, str(tmp_path / "motion.gif"), fps=10.0)
+    data = open(p, "rb").read()
+    assert data[:6] in (b"GIF89a", b"GIF87a") and len(data) > 10_000

@@ -323,7 +323,7 @@ class Reconstruction:
             from ..dynamics.batch import Dynamics
             from .initial import least_squares_posture, rigid_yaw_start
 
-            dyn = Dynamics(self.models, trials=len(uniq), model_id=[k[0] for k in uniq], dtype="float64", device="cpu")
+            dyn = Dynamics(self.models, trials=len(uniq), model_id=[k[0] for k in uniq], dtype="float64", device=self.device)
             targets = self._coef0[[k[1] for k in uniq]]  # (U, M, 3) first-frame goals
             valid0 = self.goal_valid[[k[1] for k in uniq], 0]  # (U, M)
             use = valid0.copy()
@@ -432,12 +432,12 @@ class Reconstruction:
                       status=status, controlled=controlled, dof_names=list(m0.dof_names),
                       marker_names=list(m0.marker_names), trials=self.trials, q_true=q_true, info=info, **out)
 
-    def step(self, nsteps: int) -> None:
+    def step(self, nsteps: int, block_dim: int = 256) -> None:
         """Advance every trial by ``nsteps`` control steps (one launch; recording as in :meth:`run`).
         For benchmarks and custom loops; :meth:`run` is the normal entry point."""
         wp.launch(self.ns.step_kernel, dim=self.T,
                   inputs=[self.mdl, self.state, self.work, self.cwork, self.tasks, self.goals, self.rec, self.prm,
-                          int(nsteps)], device=self.device)
+                          int(nsteps)], device=self.device, block_dim=block_dim)
 
     def evaluate_controller(self, q, qd, time: float, posture: bool = True):
         """One controller evaluation at state (q, qd) (T, n) and data time [s], without stepping.
