@@ -22,7 +22,7 @@ from ..model.scaling import register_markers, scale_and_register, scaled_copy
 from ..sim.reconstruct import Reconstruction, SimSettings
 from .sweep import expand_trials, hierarchy_label
 
-__all__ = ["run_track", "build_job", "model_from_config", "data_from_config", "settings_from_config", "summarize"]
+__all__ = ["run_track", "build_job", "make_solver", "model_from_config", "data_from_config", "settings_from_config", "summarize"]
 
 log = logging.getLogger("mdcwarp")
 
@@ -127,6 +127,22 @@ def build_job(cfg: dict):
     return models, data, trials
 
 
+def make_solver(cfg: dict, models, data, trials):
+    """Direct marker control (solver=dmc) or the per-frame IK baseline (solver=ik) for the batch."""
+    sc = cfg.get("solver", {})
+    dev, dt = cfg.get("device", "auto"), cfg.get("dtype", "float32")
+    if sc.get("name", "dmc") == "ik":
+        from ..sim.ik import IKSettings, InverseKinematics
+
+        ik = IKSettings(iters=int(sc.get("iterations", 10)), damping=float(sc.get("ik_damping", 1e-3)),
+                        cutoff_hz=None if sc.get("cutoff_hz") is None else float(sc["cutoff_hz"]))
+        return InverseKinematics(models, data, trials, ik, device=dev, dtype=dt)
+    if sc.get("name", "dmc") != "dmc":
+        raise ValueError(f"solver.name={sc.get('name')!r}: use solver=dmc or solver=ik")
+    sim, ctrl = settings_from_config(sc)
+    return Reconstruction(models, data, trials, controller=ctrl, sim=sim, device=dev, dtype=dt)
+
+
 def run_track(cfg: dict, outdir: str, config_yaml: str = "", overrides: list[str] | None = None) -> dict:
     """Run the configured reconstruction (all sweep points as one batch), write ``results.h5``,
     ``summary.json`` and the figures into ``outdir``."""
@@ -136,9 +152,7 @@ def run_track(cfg: dict, outdir: str, config_yaml: str = "", overrides: list[str
 
     os.makedirs(outdir, exist_ok=True)
     models, data, trials = build_job(cfg)
-    sim, ctrl = settings_from_config(cfg.get("solver", {}))
-    rec = Reconstruction(models, data, trials, controller=ctrl, sim=sim,
-                         device=cfg.get("device", "auto"), dtype=cfg.get("dtype", "float32"))
+    rec = make_solver(cfg, models, data, trials)
     log.info("reconstructing %s: %d frames at %g Hz, %d DoF, %d trial(s) (%d model variant(s), %d data item(s)) on %s (%s)",
              data[0].source, data[0].nframes, data[0].rate, models[0].n, len(trials), len(models), len(data),
              rec.device, cfg.get("dtype", "float32"))

@@ -1,0 +1,108 @@
+"""Batched per-frame inverse kinematics (the baseline direct marker control is compared with).
+
+One thread per trial walks the frames in order; per frame it runs ``iters`` damped Gauss-Newton
+(Levenberg-Marquardt) iterations on the weighted marker residuals, warm-started from the previous
+frame, with a small pull toward that previous solution (keeps undetermined joints still) and the
+joint limits enforced by projection after every step. The normal equations are accumulated from
+the marker Jacobian columns along each marker's ancestor path (tree sparsity) and solved by a
+Cholesky factorisation, all inside the kernel.
+"""
+
+from types import SimpleNamespace
+
+import warp as wp
+
+from ..control import kernels as CK
+from ..dynamics import kernels as DK
+
+__all__ = ["get"]
+
+_CACHE: dict = {}
+
+
+def get(scalar):
+    key = wp.types.type_repr(scalar)
+    if key not in _CACHE:
+        _CACHE[key] = _build(scalar)
+    return _CACHE[key]
+
+
+def _build(scalar):  # noqa: C901
+    D = DK.get(scalar)
+    C = CK.get(scalar)
+    vec3 = D.vec3
+    ModelArrays, Work = D.ModelArrays, D.Work
+    zero = scalar(0.0)
+
+    @wp.struct
+    class IKWork:
+        H: wp.array3d(dtype=scalar)  # (T, n, n) normal matrix
+        Lc: wp.array3d(dtype=scalar)  # (T, n, n) its Cholesky factor
+        g: wp.array2d(dtype=scalar)  # (T, n) gradient / step
+        qprev: wp.array2d(dtype=scalar)  # (T, n)
+        qd0: wp.array2d(dtype=scalar)  # (T, n) zero velocities for the kinematics
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def ik_kernel(mdl: ModelArrays, model_id: wp.array(dtype=wp.int32), data_id: wp.array(dtype=wp.int32),
+                  targets: wp.array3d(dtype=vec3), valid: wp.array3d(dtype=wp.uint8), weights: wp.array2d(dtype=scalar),
+                  q: wp.array2d(dtype=scalar), w: Work, ik: IKWork, f0: int, f1: int, iters: int,
+                  damping: scalar, prior: scalar, q_out: wp.array3d(dtype=scalar), x_out: wp.array3d(dtype=vec3),
+                  rms_out: wp.array2d(dtype=scalar)):
+        """Frames f0..f1-1 of every trial; q holds the warm start and is left at the last frame."""
+        t = wp.tid()
+        v = model_id[t]
+        d = data_id[t]
+        n = mdl.n
+        H = ik.H[t]
+        Lc = ik.Lc[t]
+        g = ik.g[t]
+        for f in range(f0, f1):
+            for i in range(n):
+                ik.qprev[t, i] = q[t, i]
+            for it in range(iters):
+                D.forward_kinematics(mdl, v, t, q, ik.qd0, w)
+                for i in range(n):
+                    g[i] = prior * (q[t, i] - ik.qprev[t, i])
+                    for j in range(n):
+                        H[i, j] = zero
+                for m in range(mdl.nmarkers):
+                    wm = weights[t % weights.shape[0], m]
+                    if valid[d, f, m] != wp.uint8(0) and wm > zero:
+                        x = D.marker_position(mdl, v, t, m, w)
+                        r = x - targets[d, f, m]
+                        j = mdl.marker_link[m]
+                        while j >= 0:
+                            cj = w.sv[t, j] + wp.cross(w.sw[t, j], x)
+                            g[j] = g[j] + wm * wp.dot(cj, r)
+                            k = int(j)
+                            while k >= 0:
+                                ck = w.sv[t, k] + wp.cross(w.sw[t, k], x)
+                                H[j, k] = H[j, k] + wm * wp.dot(cj, ck)
+                                k = mdl.parent[k]
+                            j = mdl.parent[j]
+                for i in range(n):
+                    for j in range(i):
+                        H[j, i] = H[i, j]
+                    H[i, i] = H[i, i] * (scalar(1.0) + damping) + prior
+                C.cholesky(H, Lc, n, zero)
+                C.cho_solve(Lc, n, g)
+                for i in range(n):
+                    qi = q[t, i] - g[i]
+                    qi = wp.min(wp.max(qi, mdl.q_lower[i]), mdl.q_upper[i])
+                    q[t, i] = qi
+            # record the frame
+            D.forward_kinematics(mdl, v, t, q, ik.qd0, w)
+            e2 = zero
+            ne = zero
+            for m in range(mdl.nmarkers):
+                x = D.marker_position(mdl, v, t, m, w)
+                x_out[t, f - f0, m] = x
+                if valid[d, f, m] != wp.uint8(0) and weights[t % weights.shape[0], m] > zero:
+                    r = x - targets[d, f, m]
+                    e2 += wp.dot(r, r)
+                    ne += scalar(1.0)
+            for i in range(n):
+                q_out[t, f - f0, i] = q[t, i]
+            rms_out[t, f - f0] = wp.sqrt(e2 / wp.max(ne, scalar(1.0)))
+
+    return SimpleNamespace(**{k: v for k, v in locals().items() if not k.startswith("_")})

@@ -1,0 +1,56 @@
+"""The per-frame IK baseline and the comparison experiment."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import yaml
+
+from conftest import ROOT
+from mdcwarp.control import TaskSpec
+from mdcwarp.data import tai_chi
+from mdcwarp.model import build_human
+from mdcwarp.sim import Trial
+from mdcwarp.sim.ik import IKSettings, InverseKinematics
+
+
+def test_ik_recovers_truth_with_all_markers():
+    model = build_human()
+    data = tai_chi(duration=3.0)
+    levels = yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]
+    res = InverseKinematics(model, data, [Trial(TaskSpec(levels=levels))], IKSettings(iters=10), device="cpu",
+                            dtype="float64").run(progress=False)
+    assert res.status == ["ok"]
+    assert np.nanmax(res.marker_error[0]) < 1e-4  # exact data: markers fitted to 0.1 mm
+    err = np.abs(res.q[0] - res.q_true[0])
+    assert np.nanmax(err) < 2e-3  # every joint within ~0.1 deg / 2 mm of the truth
+    assert res.controlled.sum() == 41
+
+
+def test_ik_respects_joint_limits():
+    model = build_human()
+    data = tai_chi(duration=1.0)
+    i = model.dof_names.index("elbow_flexion_l")
+    data.xyz = data.xyz.copy()
+    res = InverseKinematics(model, data, [Trial(TaskSpec(levels=[["LSHO", "LELB", "LWRA", "LWRB", "LFRM"]]))],
+                            IKSettings(iters=5), device="cpu").run(progress=False)
+    assert np.all(res.q[0, :, i] <= model.q_upper[i] + 1e-6) and np.all(res.q[0, :, i] >= model.q_lower[i] - 1e-6)
+
+
+def test_solver_ik_and_compare_jobs(tmp_path):
+    r = subprocess.run([sys.executable, str(ROOT / "experiments" / "track.py"), "device=cpu", "solver=ik",
+                        "data.duration=1", "plots=false", f"hydra.run.dir={tmp_path / 'ik'}"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (tmp_path / "ik" / "results.h5").exists()
+    r = subprocess.run([sys.executable, str(ROOT / "experiments" / "compare.py"), "device=cpu", "markers=full41",
+                        "data.duration=2", "data.noise_mm=5", "solver.cutoff_hz=4", f"hydra.run.dir={tmp_path / 'cmp'}"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    m = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert set(m) == {"dmc", "ik"}
+    for s in m.values():
+        assert s[0]["status"] == "ok" and s[0]["rms_mm"] < 30 and s[0]["joint_rms_deg_median"] < 10
+    assert (tmp_path / "cmp" / "compare_markers.png").exists() and (tmp_path / "cmp" / "compare_joints.pdf").exists()
+    assert "OpenSim IK skipped" in r.stderr + r.stdout
