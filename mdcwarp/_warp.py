@@ -11,7 +11,7 @@ import os
 import numpy as np
 import warp as wp
 
-__all__ = ["init", "resolve_device", "scalar_type", "np_dtype", "trial_major"]
+__all__ = ["init", "resolve_device", "scalar_type", "np_dtype", "trial_major", "per_scalar"]
 
 _initialised = False
 
@@ -68,3 +68,18 @@ def trial_major(device: str) -> bool:
     """Memory layout: on the CPU each trial's scratch is contiguous (cache friendly); on a GPU the
     trial index is the fastest-varying one, so neighbouring threads read neighbouring words."""
     return not str(device).startswith("cuda")
+
+
+def per_scalar(build):
+    """``get(scalar)`` that calls ``build(scalar)`` once per Warp scalar type and caches the
+    namespace of structs, functions and kernels it returns (float32 and float64 variants)."""
+    cache: dict = {}
+
+    def get(scalar):
+        key = wp.types.type_repr(scalar)
+        if key not in cache:
+            cache[key] = build(scalar)
+        return cache[key]
+
+    get.__doc__ = f"Warp code of {build.__module__} for ``scalar`` (wp.float32 or wp.float64), built once."
+    return get

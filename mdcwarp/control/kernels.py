@@ -31,19 +31,10 @@ from types import SimpleNamespace
 
 import warp as wp
 
+from .._warp import per_scalar
 from ..dynamics import kernels as DK
 
 __all__ = ["get"]
-
-_CACHE: dict = {}
-
-
-def get(scalar):
-    key = wp.types.type_repr(scalar)
-    if key not in _CACHE:
-        _CACHE[key] = _build(scalar)
-    return _CACHE[key]
-
 
 def _build(scalar):  # noqa: C901
     D = DK.get(scalar)
@@ -427,3 +418,6 @@ def _build(scalar):  # noqa: C901
         return out
 
     return SimpleNamespace(**{k: v for k, v in locals().items() if not k.startswith("_")})
+
+
+get = per_scalar(_build)

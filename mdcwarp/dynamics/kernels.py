@@ -22,21 +22,12 @@ from types import SimpleNamespace
 
 import warp as wp
 
+from .._warp import per_scalar
+
 __all__ = ["get", "HINGE", "SLIDE"]
 
 HINGE = 0
 SLIDE = 1
-
-_CACHE: dict = {}
-
-
-def get(scalar) -> SimpleNamespace:
-    """Kernels and functions for ``scalar`` (``wp.float32`` or ``wp.float64``), built once."""
-    key = wp.types.type_repr(scalar)
-    if key not in _CACHE:
-        _CACHE[key] = _build(scalar)
-    return _CACHE[key]
-
 
 def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp code generic
     vec3 = wp.types.vector(3, scalar)
@@ -493,3 +484,6 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
         ltdl_solve(mdl, w.L[t], qdd[t])
 
     return SimpleNamespace(**{k: v for k, v in locals().items() if not k.startswith("_")})
+
+
+get = per_scalar(_build)

@@ -50,43 +50,38 @@ def solver_metrics(result, t0: float = 0.5) -> list[dict]:
     return out
 
 
-def _plot(metrics: dict, outdir: str) -> list[str]:
+def _bars(metrics: dict, key: str, ylabel: str, title: str = ""):
+    """Grouped bars of ``metrics[solver][0][key]`` (a dict name -> value) for every solver (log y)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..plot.figures import save
-
     solvers = list(metrics)
-    m0 = metrics[solvers[0]][0]
-    markers = list(m0["rms_marker_mm"])
-    fig, ax = plt.subplots(figsize=(max(6, 0.3 * len(markers) + 2), 4))
+    names = list(metrics[solvers[0]][0][key])
+    fig, ax = plt.subplots(figsize=(max(6, 0.3 * len(names) + 2), 4))
     w = 0.8 / len(solvers)
     for i, s in enumerate(solvers):
-        ax.bar(np.arange(len(markers)) + i * w, [metrics[s][0]["rms_marker_mm"][m] for m in markers], w, label=s)
-    ax.set_xticks(np.arange(len(markers)) + 0.4 - w / 2, markers, rotation=90, fontsize=7)
-    ax.set_ylabel("RMS marker error [mm]")
+        ax.bar(np.arange(len(names)) + i * w, [metrics[s][0][key][x] for x in names], w, label=s)
+    ax.set_xticks(np.arange(len(names)) + 0.4 - w / 2, names, rotation=90, fontsize=7)
+    ax.set_ylabel(ylabel)
     ax.set_yscale("log")
     ax.grid(alpha=0.3, axis="y", which="both")
     ax.legend()
-    title = ", ".join(f"{s}: {metrics[s][0]['rms_mm']:.2f} mm, jerk {metrics[s][0]['jerk_rms_deg_s3']:.3g} deg/s$^3$, "
-                      f"{metrics[s][0]['frames_per_second']:.0f} fps" for s in solvers)
     ax.set_title(title, fontsize=8)
     fig.tight_layout()
-    paths = save(fig, os.path.join(outdir, "compare_markers"))
-    if "joint_rms_deg" in m0:
-        dofs = list(m0["joint_rms_deg"])
-        fig, ax = plt.subplots(figsize=(max(6, 0.3 * len(dofs) + 2), 4))
-        for i, s in enumerate(solvers):
-            ax.bar(np.arange(len(dofs)) + i * w, [metrics[s][0]["joint_rms_deg"][x] for x in dofs], w, label=s)
-        ax.set_xticks(np.arange(len(dofs)) + 0.4 - w / 2, dofs, rotation=90, fontsize=7)
-        ax.set_ylabel("joint RMS error vs truth [deg]")
-        ax.set_yscale("log")
-        ax.grid(alpha=0.3, axis="y", which="both")
-        ax.legend()
-        fig.tight_layout()
-        paths += save(fig, os.path.join(outdir, "compare_joints"))
+    return fig
+
+
+def _plot(metrics: dict, outdir: str) -> list[str]:
+    from ..plot.figures import save
+
+    title = ", ".join(f"{s}: {m[0]['rms_mm']:.2f} mm, jerk {m[0]['jerk_rms_deg_s3']:.3g} deg/s$^3$, "
+                      f"{m[0]['frames_per_second']:.0f} fps" for s, m in metrics.items())
+    paths = save(_bars(metrics, "rms_marker_mm", "RMS marker error [mm]", title), os.path.join(outdir, "compare_markers"))
+    if "joint_rms_deg" in next(iter(metrics.values()))[0]:
+        paths += save(_bars(metrics, "joint_rms_deg", "joint RMS error vs truth [deg]"),
+                      os.path.join(outdir, "compare_joints"))
     return paths
 
 

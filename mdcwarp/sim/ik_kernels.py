@@ -12,20 +12,11 @@ from types import SimpleNamespace
 
 import warp as wp
 
+from .._warp import per_scalar
 from ..control import kernels as CK
 from ..dynamics import kernels as DK
 
 __all__ = ["get"]
-
-_CACHE: dict = {}
-
-
-def get(scalar):
-    key = wp.types.type_repr(scalar)
-    if key not in _CACHE:
-        _CACHE[key] = _build(scalar)
-    return _CACHE[key]
-
 
 def _build(scalar):  # noqa: C901
     D = DK.get(scalar)
@@ -106,3 +97,6 @@ def _build(scalar):  # noqa: C901
             rms_out[t, f - f0] = wp.sqrt(e2 / wp.max(ne, scalar(1.0)))
 
     return SimpleNamespace(**{k: v for k, v in locals().items() if not k.startswith("_")})
+
+
+get = per_scalar(_build)

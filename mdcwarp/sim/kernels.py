@@ -13,6 +13,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
+from .._warp import per_scalar
 from ..control import kernels as CK
 from ..dynamics import kernels as DK
 
@@ -22,16 +23,6 @@ STATUS_OK = 0
 STATUS_DIVERGED = 1
 STATUS_DONE = 2
 STATUS_NAMES = {STATUS_OK: "ok", STATUS_DIVERGED: "diverged", STATUS_DONE: "ok"}
-
-_CACHE: dict = {}
-
-
-def get(scalar):
-    key = wp.types.type_repr(scalar)
-    if key not in _CACHE:
-        _CACHE[key] = _build(scalar)
-    return _CACHE[key]
-
 
 def _build(scalar):  # noqa: C901
     D = DK.get(scalar)
@@ -243,3 +234,6 @@ def _build(scalar):  # noqa: C901
             qdd_out[t, i] = c.qdd[t, i]
 
     return SimpleNamespace(**{k: v for k, v in locals().items() if not k.startswith("_")})
+
+
+get = per_scalar(_build)
