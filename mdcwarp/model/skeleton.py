@@ -76,11 +76,11 @@ def _arm(side: str) -> list[SegmentSpec]:
         )), s),
         SegmentSpec(f"forearm_{s}", f"upper_arm_{s}", JointSpec(f"elbow_{s}", (
             _d(f"elbow_flexion_{s}", NY, -5, 150),
-            _d(f"pronation_{s}", rot, -90, 90),
+            _d(f"pronation_{s}", rot, -20, 170),  # from the anatomical (supinated, palm forward) pose
         )), s),
         SegmentSpec(f"hand_{s}", f"forearm_{s}", JointSpec(f"wrist_{s}", (
             _d(f"wrist_flexion_{s}", NY, -70, 80),
-            _d(f"wrist_deviation_{s}", dev, -25, 35),
+            _d(f"wrist_deviation_{s}", dev, -40, 25),  # ulnar (-) to radial (+)
         )), s),
     ]
 
