@@ -54,3 +54,25 @@ def test_solver_ik_and_compare_jobs(tmp_path):
         assert s[0]["status"] == "ok" and s[0]["rms_mm"] < 30 and s[0]["joint_rms_deg_median"] < 10
     assert (tmp_path / "cmp" / "compare_markers.png").exists() and (tmp_path / "cmp" / "compare_joints.pdf").exists()
     assert "OpenSim IK skipped" in r.stderr + r.stdout
+
+
+def test_opensim_ik_on_hamner(shared_data, tmp_path):
+    """OpenSim's IK tool on the Hamner running trial (only where the opensim package imports)."""
+    from mdcwarp.experiment.opensim_ik import opensim_available, run_opensim_ik
+
+    if not opensim_available():
+        import pytest
+
+        pytest.skip("the opensim package is not installed (pip install opensim)")
+    from mdcwarp.data import read_trc
+
+    d = shared_data / "opensim" / "Hamner"
+    trc = str(d / "subject02_running.trc")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        keep = set(read_trc(trc).labels)
+    r = run_opensim_ik(str(d / "subject02_registered.osim"), trc, str(tmp_path), markers=keep)
+    assert r["frames"] == 600 and r["markers"] >= 30
+    assert 5.0 < r["rms_mm"] < 40.0  # about 2.5 cm, as OpenSim reports for this trial

@@ -5,3 +5,4 @@ defaults:
   - _self_
 path: ${oc.env:MDCWARP_SHARED_DATA,${mdcwarp_root:}/../shared/data}/opensim/Hamner/subject02_running.trc
 static: ${oc.env:MDCWARP_SHARED_DATA,${mdcwarp_root:}/../shared/data}/opensim/Hamner/subject02_static.trc
+opensim_model: ${oc.env:MDCWARP_SHARED_DATA,${mdcwarp_root:}/../shared/data}/opensim/Hamner/subject02_registered.osim

@@ -15,6 +15,7 @@ import warnings
 
 import numpy as np
 
+from .opensim_ik import opensim_available, run_opensim_ik
 from .track import build_job, make_solver
 
 __all__ = ["run_compare", "solver_metrics"]
@@ -76,6 +77,7 @@ def _bars(metrics: dict, key: str, ylabel: str, title: str = ""):
 def _plot(metrics: dict, outdir: str) -> list[str]:
     from ..plot.figures import save
 
+    metrics = {k: v for k, v in metrics.items() if "rms_marker_mm" in v[0]}  # OpenSim's own model: not per marker
     title = ", ".join(f"{s}: {m[0]['rms_mm']:.2f} mm, jerk {m[0]['jerk_rms_deg_s3']:.3g} deg/s$^3$, "
                       f"{m[0]['frames_per_second']:.0f} fps" for s, m in metrics.items())
     paths = save(_bars(metrics, "rms_marker_mm", "RMS marker error [mm]", title), os.path.join(outdir, "compare_markers"))
@@ -103,12 +105,17 @@ def run_compare(cfg: dict, outdir: str, config_yaml: str = "") -> dict:
                  name, m["rms_mm"], m["max_mm"], m["jerk_rms_deg_s3"],
                  "n/a" if "joint_rms_deg_median" not in m else f"{m['joint_rms_deg_median']:.3f} (median)",
                  m["frames_per_second"])
-    try:
-        import opensim  # noqa: F401
-    except ImportError:
-        log.info("opensim is not installed: OpenSim IK skipped (conda install -c opensim-org opensim to add it)")
-    else:  # pragma: no cover - needs OpenSim
-        log.warning("opensim found, but running its IK tool is not wired yet in this version: skipped")
+    dc = cfg.get("data", {})
+    if not opensim_available():
+        log.info("opensim is not installed: OpenSim IK skipped (pip install opensim adds it)")
+    elif dc.get("kind") != "trc" or not dc.get("opensim_model"):
+        log.info("OpenSim IK skipped: it needs data=trc and data.opensim_model=MODEL.osim")
+    else:
+        r = run_opensim_ik(str(dc["opensim_model"]), str(dc["path"]), os.path.join(outdir, "opensim"),
+                           markers=set(data[0].labels))
+        metrics["opensim_ik"] = [r]
+        log.info("opensim_ik (its own model, %d markers): RMS marker error %.2f mm (max %.1f), %.0f frames/s",
+                 r["markers"], r["rms_mm"], r["max_mm"], r["frames_per_second"])
     with open(os.path.join(outdir, "compare.json"), "w") as f:
         json.dump(metrics, f, indent=1)
     _plot(metrics, outdir)

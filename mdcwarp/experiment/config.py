@@ -54,6 +54,7 @@ class DataConf:
     last_frame: Optional[int] = None  # noqa: UP045
     static: Optional[str] = None  # noqa: UP045  static trial for scaling (default: the first frames)
     scale: bool = True  # estimate the subject's scaling and register the markers before tracking
+    opensim_model: Optional[str] = None  # noqa: UP045  .osim model for OpenSim's IK in the comparison
     register: str = "motion"  # also re-register marker offsets on the motion's first second: motion | static
 
 

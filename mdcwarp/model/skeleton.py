@@ -63,6 +63,13 @@ def _d(name, axis, lo, hi):
     return DofSpec(name, axis, float(np.deg2rad(lo)), float(np.deg2rad(hi)))
 
 
+# Note on the forearm: anatomically pronation spans about 0-170 deg from the supinated anatomical
+# pose. The model keeps +-90 deg: with the wider range the start-up/registration fits of the
+# Hamner running data landed on the flipped (pronated by 180 deg) wrist-marker branch and the IK
+# baseline, which enforces limits, lost the wrist (65 mm RMS instead of 20 mm). Joint limits only
+# act in IK and in the optional joint-limit task.
+
+
 def _arm(side: str) -> list[SegmentSpec]:
     s = side
     lat = NX if s == "r" else X  # abduction axis (positive = away from the midline)
@@ -76,11 +83,11 @@ def _arm(side: str) -> list[SegmentSpec]:
         )), s),
         SegmentSpec(f"forearm_{s}", f"upper_arm_{s}", JointSpec(f"elbow_{s}", (
             _d(f"elbow_flexion_{s}", NY, -5, 150),
-            _d(f"pronation_{s}", rot, -20, 170),  # from the anatomical (supinated, palm forward) pose
+            _d(f"pronation_{s}", rot, -90, 90),  # +-90 deg about the anatomical pose (see the note below)
         )), s),
         SegmentSpec(f"hand_{s}", f"forearm_{s}", JointSpec(f"wrist_{s}", (
             _d(f"wrist_flexion_{s}", NY, -70, 80),
-            _d(f"wrist_deviation_{s}", dev, -40, 25),  # ulnar (-) to radial (+)
+            _d(f"wrist_deviation_{s}", dev, -25, 35),
         )), s),
     ]
 
