@@ -76,3 +76,4 @@ def test_opensim_ik_on_hamner(shared_data, tmp_path):
     r = run_opensim_ik(str(d / "subject02_registered.osim"), trc, str(tmp_path), markers=keep)
     assert r["frames"] == 600 and r["markers"] >= 30
     assert 5.0 < r["rms_mm"] < 40.0  # about 2.5 cm, as OpenSim reports for this trial
+    assert r["coordinates"] > 10 and np.isfinite(r["jerk_rms_deg_s3"]) and r["jerk_rms_deg_s3"] > 0

@@ -114,8 +114,9 @@ def run_compare(cfg: dict, outdir: str, config_yaml: str = "") -> dict:
         r = run_opensim_ik(str(dc["opensim_model"]), str(dc["path"]), os.path.join(outdir, "opensim"),
                            markers=set(data[0].labels))
         metrics["opensim_ik"] = [r]
-        log.info("opensim_ik (its own model, %d markers): RMS marker error %.2f mm (max %.1f), %.0f frames/s",
-                 r["markers"], r["rms_mm"], r["max_mm"], r["frames_per_second"])
+        log.info("opensim_ik (its own model, %d markers): RMS marker error %.2f mm (max %.1f), jerk %.3g deg/s^3 "
+                 "(%d coordinates), %.0f frames/s", r["markers"], r["rms_mm"], r["max_mm"], r["jerk_rms_deg_s3"],
+                 r["coordinates"], r["frames_per_second"])
     with open(os.path.join(outdir, "compare.json"), "w") as f:
         json.dump(metrics, f, indent=1)
     _plot(metrics, outdir)

@@ -74,5 +74,13 @@ def run_opensim_ik(model_path: str, trc_path: str, outdir: str, name: str = "ope
     rms = vals[:, cols.index("marker_error_RMS")]
     mx = vals[:, cols.index("marker_error_max")]
     frames = vals.shape[0]
+    # the .mot joins the comparison: smoothness of its rotational coordinates (degrees) after 0.5 s
+    mcols, mvals = read_sto(mot)
+    t = mvals[:, 0]
+    rot = [i for i, c in enumerate(mcols) if i > 0 and not c.endswith(("_tx", "_ty", "_tz"))]
+    sel = t >= t[0] + 0.5
+    dt = float(np.median(np.diff(t)))
+    jerk = np.diff(mvals[sel][:, rot], 3, axis=0) / dt ** 3
     return {"solver": "opensim_ik", "markers": used, "frames": frames, "rms_mm": float(1e3 * np.sqrt(np.mean(rms ** 2))),
-            "max_mm": float(1e3 * mx.max()), "frames_per_second": frames / wall, "wall_time_s": wall, "mot": mot}
+            "max_mm": float(1e3 * mx.max()), "frames_per_second": frames / wall, "wall_time_s": wall, "mot": mot,
+            "coordinates": len(rot), "jerk_rms_deg_s3": float(np.sqrt(np.mean(jerk ** 2)))}
