@@ -18,6 +18,7 @@ plot_trial: 0       # trial of the figures for a single-trial job (sweeps plot t
 animate: false      # stick-figure GIF of plot_trial
 animate_fps: 15.0
 results: results.h5 # file name inside Hydra's output directory
+stream: auto        # stream frames to the file chunk by chunk: auto (when they would exceed 2 GiB) | true | false
 
 hydra:
   job:

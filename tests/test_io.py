@@ -67,3 +67,26 @@ def test_incomplete_file_is_refused(tmp_path):
         f["q"] = np.zeros(3)
     with pytest.raises(ValueError, match="not a complete"):
         read_result(p)
+
+
+def test_streamed_file_equals_in_memory_file(tmp_path):
+    """Frames streamed chunk by chunk (host keeps none) give the same file as an in-memory run."""
+    from mdcwarp.io import ResultWriter
+    from mdcwarp.sim import SimSettings
+
+    model = build_human()
+    data = tai_chi(duration=1.5)
+    trials = [Trial(TaskSpec()), Trial(TaskSpec(kp=100.0, kv=20.0))]
+    sim = SimSettings(chunk=16)
+    full = Reconstruction(model, data, trials, device="cpu", sim=sim).run(progress=False)
+    a = write_result(tmp_path / "a.h5", full)
+    rec = Reconstruction(model, data, trials, device="cpu", sim=sim)
+    w = ResultWriter(tmp_path / "b.h5", rec.T, full.time, model.dof_names, model.marker_names, rec.L, rec.dtype)
+    meta = rec.run(progress=False, sink=w.write, keep=False)
+    assert meta.q is None and meta.status == ["ok", "ok"]
+    b = w.close(meta)
+    with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
+        for name in ("q", "torque", "marker_goal", "marker_error", "dq_bound", "dq_max", "level_cond", "rank", "q_true",
+                     "controlled_level", "status"):
+            np.testing.assert_array_equal(fa[name][()], fb[name][()], err_msg=name)
+        assert fb.attrs["complete"]

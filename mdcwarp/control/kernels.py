@@ -315,13 +315,6 @@ def _build(scalar):  # noqa: C901
         return cond, k
 
     @wp.func
-    def row_dot(Jr: wp.array2d(dtype=scalar), a: int, x: wp.array(dtype=scalar), n: int):
-        s = zero
-        for i in range(n):
-            s += Jr[a, i] * x[i]
-        return s
-
-    @wp.func
     def joint_limit_level(mdl: ModelArrays, t: int, q: wp.array2d(dtype=scalar), qd: wp.array2d(dtype=scalar),
                           w: Work, c: CWork, tasks: Tasks):
         """Top level: joints inside ``jl_margin`` of a limit get a row pushing them back out
@@ -345,7 +338,7 @@ def _build(scalar):  # noqa: C901
                     Jr[r, k] = zero
                 Jr[r, i] = one
                 D.whiten_row1(mdl, Lt, i, Jr, r)
-                c.eacc[t, r] = tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i] - row_dot(Jr, r, c.z[t], n)
+                c.eacc[t, r] = tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i] - dot_rows(Jr[r], c.z[t], n)
                 c.epos[t, r] = zero
                 r += 1
         if r > 0:

@@ -109,6 +109,7 @@ class TrackConf:
     animate: bool = False
     animate_fps: float = 15.0
     results: str = "results.h5"
+    stream: str = "auto"  # stream recorded frames to the file chunk by chunk: auto (when > 2 GiB) | true | false
 
 
 def register_configs() -> None:

@@ -143,12 +143,83 @@ def make_solver(cfg: dict, models, data, trials):
     return Reconstruction(models, data, trials, controller=ctrl, sim=sim, device=dev, dtype=dt)
 
 
+def _should_stream(cfg: dict, rec) -> bool:
+    """Stream frames to the file when asked, or ('auto') when they would not fit comfortably in memory."""
+    mode = str(cfg.get("stream", "auto")).lower()
+    if mode in ("true", "1", "yes"):
+        return isinstance(rec, Reconstruction)
+    if mode in ("false", "0", "no"):
+        return False
+    per_frame = rec.T * (4 * rec.n + 7 * rec.M + 2 * max(rec.L, 1) + 4) * np.dtype(rec.dtype).itemsize
+    return isinstance(rec, Reconstruction) and per_frame * rec.nframes > 2 * 1024 ** 3
+
+
+def summarize_file(path: str, meta) -> dict:
+    """Per-trial summary metrics computed from a results file, trial by trial (bounded memory)."""
+    import h5py
+
+    rows = []
+    with h5py.File(path, "r") as f:
+        sel = f["time"][()] >= 0.5
+        lev_all = f["controlled_level"][()]
+        names = [m.decode() if isinstance(m, bytes) else m for m in f["marker"][()]]
+        for t in range(lev_all.shape[0]):
+            e = f["marker_error"][t][sel]
+            lev = lev_all[t]
+            with np.errstate(invalid="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                rms = np.sqrt(np.nanmean(e * e, axis=0))
+                d = {"trial": t, "status": meta.status[t], "hierarchy": hierarchy_label(meta.trials[t].tasks.levels)}
+                for k in range(1, int(lev.max()) + 1):
+                    d[f"rms_level{k}_mm"] = float(1e3 * np.sqrt(np.nanmean(rms[lev == k] ** 2)))
+                d["rms_controlled_mm"] = float(1e3 * np.sqrt(np.nanmean(rms[lev > 0] ** 2)))
+                d["rms_all_mm"] = float(1e3 * np.sqrt(np.nanmean(rms ** 2)))
+                d["rms_marker_mm"] = {names[i]: float(1e3 * rms[i]) for i in np.flatnonzero(lev > 0)}
+                d["max_error_mm"] = float(1e3 * np.nanmax(e[:, lev > 0]))
+            d["params"] = meta.trials[t].params
+            rows.append(d)
+    return {"trials": rows, "info": meta.info}
+
+
+def load_trials(path: str, trial_objs, index):
+    """A :class:`Result` holding the listed trials of a results file (for figures of streamed runs)."""
+    import h5py
+
+    from ..sim.reconstruct import Result
+
+    idx = list(index)
+    with h5py.File(path, "r") as f:
+        get = {k: (f[k][idx] if k in f else None) for k in ("q", "qd", "torque", "dq", "marker_tracked", "marker_goal",
+                                                             "marker_error", "level_error", "level_cond", "dq_bound",
+                                                             "dq_max", "dq_min", "rank", "q_true")}
+        dec = lambda a: [x.decode() if isinstance(x, bytes) else x for x in a]  # noqa: E731
+        res = Result(time=f["time"][()], status=dec(f["status"][idx]), controlled=f["controlled_level"][idx],
+                     dof_names=dec(f["dof"][()]), marker_names=dec(f["marker"][()]), trials=list(trial_objs),
+                     info={k[5:]: f.attrs[k] for k in f.attrs if k.startswith("info_")}, **get)
+    return res
+
+
+def paper_figures_for(result, outdir: str, label: int, k: int) -> list[str]:
+    """The paper's figures of row ``k`` of ``result``, named after trial ``label``."""
+    from ..plot.figures import paper_figures
+
+    paths = paper_figures(result, outdir, k)
+    if label != k:  # rename trial{k} -> trial{label}
+        out = []
+        for p in paths:
+            q = p.replace(f"trial{k}.", f"trial{label}.")
+            os.replace(p, q)
+            out.append(q)
+        paths = out
+    return paths
+
+
 def run_track(cfg: dict, outdir: str, config_yaml: str = "", overrides: list[str] | None = None) -> dict:
     """Run the configured reconstruction (all sweep points as one batch), write ``results.h5``,
     ``summary.json`` and the figures into ``outdir``."""
-    from ..io.hdf5 import write_result
+    from ..io.hdf5 import ResultWriter, write_result
     from ..plot import sweeps as sweep_plots
-    from ..plot.figures import paper_figures, save
+    from ..plot.figures import save
 
     os.makedirs(outdir, exist_ok=True)
     models, data, trials = build_job(cfg)
@@ -156,19 +227,38 @@ def run_track(cfg: dict, outdir: str, config_yaml: str = "", overrides: list[str
     log.info("reconstructing %s: %d frames at %g Hz, %d DoF, %d trial(s) (%d model variant(s), %d data item(s)) on %s (%s)",
              data[0].source, data[0].nframes, data[0].rate, models[0].n, len(trials), len(models), len(data),
              rec.device, cfg.get("dtype", "float32"))
-    result = rec.run(progress=True)
-    path = write_result(os.path.join(outdir, cfg.get("results", "results.h5")), result, config_yaml,
-                        attrs={"overrides": " ".join(overrides or [])})
-    summary = summarize(result)
+    path = os.path.join(outdir, cfg.get("results", "results.h5"))
+    attrs = {"overrides": " ".join(overrides or [])}
+    if _should_stream(cfg, rec):
+        writer = ResultWriter(path, rec.T, np.arange(rec.nframes) / data[0].rate, models[0].dof_names,
+                              models[0].marker_names, rec.L, rec.dtype)
+        try:
+            meta = rec.run(progress=True, sink=writer.write, keep=False)
+            writer.close(meta, config_yaml, attrs)
+        except BaseException:
+            writer.abort()
+            raise
+        log.info("streamed the recorded frames to %s (host memory bounded by one chunk)", path)
+        summary = summarize_file(path, meta)
+        result = None
+    else:
+        result = rec.run(progress=True)
+        write_result(path, result, config_yaml, attrs=attrs)
+        summary = summarize(result)
     rows = summary["trials"]
     best = min((r for r in rows if r["status"] == "ok"), key=lambda r: r["rms_controlled_mm"], default=None)
     summary["best"] = best
     with open(os.path.join(outdir, "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
     figs = []
+    pt = int(cfg.get("plot_trial", 0)) if best is None or len(rows) == 1 else best["trial"]
+    if result is None:  # streamed: the figures read their trial back from the file
+        result = load_trials(path, [trials[pt]], [pt])
+        trial_map = {pt: 0}
+    else:
+        trial_map = {t: t for t in range(len(trials))}
     if cfg.get("plots", True):
-        pt = int(cfg.get("plot_trial", 0)) if best is None or len(rows) == 1 else best["trial"]
-        figs += paper_figures(result, outdir, pt)
+        figs += paper_figures_for(result, outdir, pt, trial_map[pt])
         keys = set().union(*(r["params"].keys() for r in rows))
         if {"kp", "kv"} <= keys:
             figs += save(sweep_plots.plot_gain_heatmap(rows, "kp", "kv"), os.path.join(outdir, "sweep_gains"))
@@ -181,14 +271,13 @@ def run_track(cfg: dict, outdir: str, config_yaml: str = "", overrides: list[str
                 figs += save(sweep_plots.plot_scale_curve(rows, k), os.path.join(outdir, f"sweep_{k}"))
     from ..io.opensim import write_mot
 
-    mt = int(cfg.get("plot_trial", 0)) if best is None or len(rows) == 1 else best["trial"]
-    figs.append(write_mot(os.path.join(outdir, f"motion_trial{mt}.mot"), result.time, result.q[mt], result.dof_names,
-                          models[trials[mt].model].dof_type, name=f"mdcwarp trial {mt}"))
+    k = trial_map[pt]
+    figs.append(write_mot(os.path.join(outdir, f"motion_trial{pt}.mot"), result.time, result.q[k], result.dof_names,
+                          models[trials[pt].model].dof_type, name=f"mdcwarp trial {pt}"))
     if cfg.get("animate", False):
         from ..plot.animate import animate_trial
 
-        t = int(cfg.get("plot_trial", 0))
-        figs.append(animate_trial(result, models[trials[t].model], os.path.join(outdir, f"motion_trial{t}.gif"), t,
+        figs.append(animate_trial(result, models[trials[pt].model], os.path.join(outdir, f"motion_trial{pt}.gif"), k,
                                   float(cfg.get("animate_fps", 15.0))))
     ok = sum(r["status"] == "ok" for r in rows)
     log.info("%d/%d trial(s) ok; %.1f s wall for %d trial(s) (%.3g s per trial-step, compile %.1f s)", ok, len(rows),

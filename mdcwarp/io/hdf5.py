@@ -11,12 +11,13 @@ crash never leaves a truncated file under the final name.
 from __future__ import annotations
 
 import os
+import warnings
 from importlib import metadata
 
 import h5py
 import numpy as np
 
-__all__ = ["SCHEMA_VERSION", "write_result", "read_result", "VARIABLES"]
+__all__ = ["SCHEMA_VERSION", "write_result", "read_result", "VARIABLES", "FRAME_VARIABLES", "ResultWriter"]
 
 SCHEMA_VERSION = "1.0"
 
@@ -50,79 +51,136 @@ def _versions() -> dict:
     return out
 
 
-def write_result(path: str, result, config_yaml: str = "", attrs: dict | None = None, compression: str = "gzip") -> str:
-    """Write a :class:`mdcwarp.sim.Result` to ``path`` (atomically). Returns the path."""
-    path = os.fspath(path)
-    tmp = f"{path}.partial"
-    T, F, n = result.q.shape
-    L = result.level_error.shape[2]
-    try:
-        with h5py.File(tmp, "w") as f:
-            str_t = h5py.string_dtype()
-            scales = {
-                "trial": np.arange(T, dtype=np.int64),
-                "time": np.asarray(result.time, np.float64),
-                "dof": np.array(result.dof_names, dtype=object),
-                "marker": np.array(result.marker_names, dtype=object),
-                "xyz": np.array(["x", "y", "z"], dtype=object),
-                "level": np.arange(1, L + 1, dtype=np.int64),
-            }
-            for name, vals in scales.items():
-                ds = f.create_dataset(name, data=vals, dtype=str_t if vals.dtype == object else vals.dtype)
-                ds.make_scale(name)
-            f["time"].attrs["units"] = "s"
-            f["time"].attrs["long_name"] = "capture time"
-            f["level"].attrs["long_name"] = "priority level (1 = highest)"
-            data = {k: getattr(result, k, None) for k in VARIABLES if k != "controlled_level"}
-            data["controlled_level"] = result.controlled
-            for name, (dims, units, desc) in VARIABLES.items():
-                arr = data.get(name)
-                if arr is None:
-                    continue
-                arr = np.asarray(arr)
-                dt = np.int32 if arr.dtype.kind in "iu" else (np.float32 if arr.dtype == np.float32 else np.float64)
-                chunks = None
-                if arr.ndim >= 2 and arr.size > 4096:
-                    chunks = (1,) + tuple(min(s, 512) if i == 0 else s for i, s in enumerate(arr.shape[1:]))
-                ds = f.create_dataset(name, data=arr.astype(dt), dtype=dt, chunks=chunks,
-                                      compression=compression if chunks else None)
-                ds.attrs["units"] = units
-                ds.attrs["long_name"] = desc
-                for i, dname in enumerate(dims):
-                    ds.dims[i].attach_scale(f[dname])
-            st = f.create_dataset("status", data=np.array(result.status, dtype=object), dtype=str_t)
-            st.dims[0].attach_scale(f["trial"])
-            st.attrs["long_name"] = "trial outcome (ok / diverged)"
-            # sweep parameters: one variable per key, on the trial axis
-            keys = sorted({k for tr in result.trials for k in tr.params})
-            for k in keys:
-                vals = [tr.params.get(k) for tr in result.trials]
-                if all(isinstance(v, (int, float, np.integer, np.floating)) for v in vals):
-                    ds = f.create_dataset(f"param_{k}", data=np.asarray(vals, np.float64))
-                else:
-                    ds = f.create_dataset(f"param_{k}", data=np.array([str(v) for v in vals], dtype=object), dtype=str_t)
-                ds.dims[0].attach_scale(f["trial"])
-                ds.attrs["long_name"] = f"sweep parameter {k}"
-            levels = [" | ".join(",".join(lv) for lv in tr.tasks.levels) for tr in result.trials]
-            ds = f.create_dataset("hierarchy", data=np.array(levels, dtype=object), dtype=str_t)
+FRAME_VARIABLES = ("q", "qd", "torque", "dq", "marker_goal", "marker_tracked", "marker_error", "level_error",
+                   "level_cond", "dq_bound", "dq_max", "dq_min", "rank")
+"""Variables with a time axis: written chunk by chunk while a run streams."""
+
+
+class ResultWriter:
+    """Write a results file frame chunk by frame chunk (memory stays bounded on long runs).
+
+    ``ResultWriter(path, T, time, dof_names, marker_names, n_levels, dtype)`` creates
+    ``path.partial`` with every dataset at its full size; :meth:`write` fills frames [f0, f1) from
+    a dict of arrays (trial axis first); :meth:`close` adds the per-trial variables and attributes,
+    marks the file complete and renames it; on an exception the partial file is removed.
+    """
+
+    def __init__(self, path: str, trials: int, time, dof_names, marker_names, n_levels: int, dtype=np.float32,
+                 compression: str = "gzip", chunk_frames: int = 256):
+        self.path = os.fspath(path)
+        self.tmp = f"{self.path}.partial"
+        T, F, n, M, L = int(trials), len(time), len(dof_names), len(marker_names), max(int(n_levels), 1)
+        self.f = h5py.File(self.tmp, "w")
+        f = self.f
+        str_t = h5py.string_dtype()
+        scales = {
+            "trial": np.arange(T, dtype=np.int64),
+            "time": np.asarray(time, np.float64),
+            "dof": np.array(list(dof_names), dtype=object),
+            "marker": np.array(list(marker_names), dtype=object),
+            "xyz": np.array(["x", "y", "z"], dtype=object),
+            "level": np.arange(1, L + 1, dtype=np.int64),
+        }
+        for name, vals in scales.items():
+            ds = f.create_dataset(name, data=vals, dtype=str_t if vals.dtype == object else vals.dtype)
+            ds.make_scale(name)
+        f["time"].attrs["units"] = "s"
+        f["time"].attrs["long_name"] = "capture time"
+        f["level"].attrs["long_name"] = "priority level (1 = highest)"
+        sizes = {"trial": T, "time": F, "dof": n, "marker": M, "xyz": 3, "level": L}
+        fdt = np.float32 if np.dtype(dtype) == np.float32 else np.float64
+        for name in FRAME_VARIABLES:
+            dims, units, desc = VARIABLES[name]
+            shape = tuple(sizes[d] for d in dims)
+            dt = np.int32 if name == "rank" else fdt
+            chunks = (1, min(F, chunk_frames)) + shape[2:]
+            ds = f.create_dataset(name, shape=shape, dtype=dt, chunks=chunks, compression=compression,
+                                  fillvalue=0 if name == "rank" else np.nan)
+            self._describe(ds, dims, units, desc)
+
+    def _describe(self, ds, dims, units, desc):
+        ds.attrs["units"] = units
+        ds.attrs["long_name"] = desc
+        for i, dname in enumerate(dims):
+            ds.dims[i].attach_scale(self.f[dname])
+
+    def write(self, f0: int, f1: int, arrays: dict) -> None:
+        """Frames [f0, f1) of the time variables present in ``arrays`` ((T, f1 - f0, ...) each);
+        marker_error, dq_max and dq_min are derived when not given."""
+        arrays = dict(arrays)
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            if "marker_error" not in arrays and "marker_tracked" in arrays:
+                arrays["marker_error"] = np.linalg.norm(arrays["marker_tracked"] - arrays["marker_goal"], axis=-1)
+            if "dq_max" not in arrays and "dq" in arrays:
+                arrays["dq_max"] = np.nanmax(arrays["dq"], axis=-1)
+                arrays["dq_min"] = np.nanmin(arrays["dq"], axis=-1)
+        for name in FRAME_VARIABLES:
+            if name in arrays and arrays[name] is not None:
+                self.f[name][:, f0:f1] = arrays[name]
+
+    def close(self, result, config_yaml: str = "", attrs: dict | None = None) -> str:
+        """Per-trial variables (status, parameters, hierarchy, controlled levels, q_true) and root
+        attributes from ``result`` (a :class:`mdcwarp.sim.Result`; its frame arrays may be None)."""
+        f = self.f
+        str_t = h5py.string_dtype()
+        if getattr(result, "q_true", None) is not None:
+            dims, units, desc = VARIABLES["q_true"]
+            ds = f.create_dataset("q_true", data=np.asarray(result.q_true, np.float64),
+                                  chunks=(1, min(result.q_true.shape[1], 256), result.q_true.shape[2]), compression="gzip")
+            self._describe(ds, dims, units, desc)
+        dims, units, desc = VARIABLES["controlled_level"]
+        ds = f.create_dataset("controlled_level", data=np.asarray(result.controlled, np.int32))
+        self._describe(ds, dims, units, desc)
+        st = f.create_dataset("status", data=np.array(result.status, dtype=object), dtype=str_t)
+        st.dims[0].attach_scale(f["trial"])
+        st.attrs["long_name"] = "trial outcome (ok / diverged)"
+        keys = sorted({k for tr in result.trials for k in tr.params})
+        for k in keys:  # sweep parameters: one variable per key, on the trial axis
+            vals = [tr.params.get(k) for tr in result.trials]
+            if all(isinstance(v, (int, float, np.integer, np.floating)) for v in vals):
+                ds = f.create_dataset(f"param_{k}", data=np.asarray(vals, np.float64))
+            else:
+                ds = f.create_dataset(f"param_{k}", data=np.array([str(v) for v in vals], dtype=object), dtype=str_t)
             ds.dims[0].attach_scale(f["trial"])
-            ds.attrs["long_name"] = "marker subsets by level, highest first ('|' separates levels)"
-            # CF convention: the per-trial variables are auxiliary coordinates of every data variable
-            aux = " ".join(["status", "hierarchy"] + [f"param_{k}" for k in keys])
-            for name in VARIABLES:
-                if name in f:
-                    f[name].attrs["coordinates"] = aux
-            f.attrs["schema_version"] = SCHEMA_VERSION
-            f.attrs["config_yaml"] = config_yaml
-            for k, v in {**_versions(), **{f"info_{k}": v for k, v in result.info.items()}, **(attrs or {})}.items():
-                f.attrs[k] = v if isinstance(v, (int, float, str, np.number)) else str(v)
-            f.attrs["complete"] = True
-        os.replace(tmp, path)
+            ds.attrs["long_name"] = f"sweep parameter {k}"
+        levels = [" | ".join(",".join(lv) for lv in tr.tasks.levels) for tr in result.trials]
+        ds = f.create_dataset("hierarchy", data=np.array(levels, dtype=object), dtype=str_t)
+        ds.dims[0].attach_scale(f["trial"])
+        ds.attrs["long_name"] = "marker subsets by level, highest first ('|' separates levels)"
+        aux = " ".join(["status", "hierarchy"] + [f"param_{k}" for k in keys])  # CF auxiliary coordinates
+        for name in VARIABLES:
+            if name in f:
+                f[name].attrs["coordinates"] = aux
+        f.attrs["schema_version"] = SCHEMA_VERSION
+        f.attrs["config_yaml"] = config_yaml
+        for k, v in {**_versions(), **{f"info_{k}": v for k, v in result.info.items()}, **(attrs or {})}.items():
+            f.attrs[k] = v if isinstance(v, (int, float, str, np.number)) else str(v)
+        f.attrs["complete"] = True
+        f.close()
+        os.replace(self.tmp, self.path)
+        return self.path
+
+    def abort(self) -> None:
+        """Close and remove the partial file (nothing is left that looks complete)."""
+        try:
+            self.f.close()
+        finally:
+            if os.path.exists(self.tmp):
+                os.remove(self.tmp)
+
+
+def write_result(path: str, result, config_yaml: str = "", attrs: dict | None = None, compression: str = "gzip") -> str:
+    """Write a :class:`mdcwarp.sim.Result` held in memory to ``path`` (atomically). Returns the path."""
+    T, F, n = result.q.shape
+    w = ResultWriter(path, T, result.time, result.dof_names, result.marker_names, result.level_error.shape[2],
+                     result.q.dtype, compression)
+    try:
+        w.write(0, F, {k: getattr(result, k) for k in FRAME_VARIABLES})
+        return w.close(result, config_yaml, attrs)
     except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+        w.abort()
         raise
-    return path
 
 
 def read_result(path: str) -> dict:

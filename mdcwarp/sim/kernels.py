@@ -17,12 +17,11 @@ from .._warp import per_scalar
 from ..control import kernels as CK
 from ..dynamics import kernels as DK
 
-__all__ = ["get", "STATUS_OK", "STATUS_DIVERGED", "STATUS_DONE", "STATUS_NAMES"]
+__all__ = ["get", "STATUS_OK", "STATUS_DIVERGED", "STATUS_NAMES"]
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
-STATUS_DONE = 2
-STATUS_NAMES = {STATUS_OK: "ok", STATUS_DIVERGED: "diverged", STATUS_DONE: "ok"}
+STATUS_NAMES = {STATUS_OK: "ok", STATUS_DIVERGED: "diverged"}
 
 def _build(scalar):  # noqa: C901
     D = DK.get(scalar)
@@ -134,8 +133,8 @@ def _build(scalar):  # noqa: C901
                         e2 += wp.dot(e, e)
                         ne += 1
                         for k in range(3):
-                            c.eacc[t, r + k] = acc[k] - xdd[k] - C.row_dot(Jr, r + k, c.z[t], n)
-                            c.epos[t, r + k] = e[k] - C.row_dot(Jr, r + k, c.zq[t], n)
+                            c.eacc[t, r + k] = acc[k] - xdd[k] - C.dot_rows(Jr[r + k], c.z[t], n)
+                            c.epos[t, r + k] = e[k] - C.dot_rows(Jr[r + k], c.zq[t], n)
                         r += 3
             cond, added = C.resolve_level(mdl, t, r, c, tasks, int(slot >= 0))
             if slot >= 0 and lev < rec.level_err.shape[2]:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import time as _time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -116,20 +117,9 @@ class Result:
         e = self.marker_error[:, sel]
         if markers is not None:
             e = e[..., [self.marker_names.index(m) for m in markers]]
-        with np.errstate(invalid="ignore"), _quiet():
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
             return np.sqrt(np.nanmean(e * e, axis=1))
-
-
-class _quiet:
-    def __enter__(self):
-        import warnings
-
-        self._w = warnings.catch_warnings()
-        self._w.__enter__()
-        warnings.simplefilter("ignore", RuntimeWarning)
-
-    def __exit__(self, *a):
-        self._w.__exit__(*a)
 
 
 class Reconstruction:
@@ -356,17 +346,23 @@ class Reconstruction:
         self.state.status.zero_()
 
     # ------------------------------------------------------------------ running
-    def run(self, progress: bool = True, sink: Callable[[int, int, dict], None] | None = None) -> Result:
-        """Run every trial to the end of its data. Returns the :class:`Result` (frames kept in host
-        memory); ``sink(f0, f1, arrays)``, if given, also receives each chunk as it arrives."""
+    def run(self, progress: bool = True, sink: Callable[[int, int, dict], None] | None = None,
+            keep: bool = True) -> Result:
+        """Run every trial to the end of its data. Returns the :class:`Result`; ``sink(f0, f1,
+        arrays)``, if given, receives each chunk of frames as it arrives (e.g. a
+        :class:`mdcwarp.io.ResultWriter`). With ``keep=False`` the host keeps no frames (memory
+        bounded by one chunk) and the returned Result carries only the per-trial fields."""
         T, n, M, L, F, C = self.T, self.n, self.M, max(self.L, 1), self.nframes, self.C
         dt = self.dtype
-        out = dict(
-            q=np.full((T, F, n), np.nan, dt), qd=np.full((T, F, n), np.nan, dt), torque=np.full((T, F, n), np.nan, dt),
-            dq=np.full((T, F, n), np.nan, dt), marker_tracked=np.full((T, F, M, 3), np.nan, dt),
-            marker_goal=np.full((T, F, M, 3), np.nan, dt), level_error=np.full((T, F, L), np.nan, dt),
-            level_cond=np.full((T, F, L), np.nan, dt), dq_bound=np.full((T, F), np.nan, dt), rank=np.zeros((T, F), np.int32),
-        )
+        out = None
+        if keep:
+            out = dict(
+                q=np.full((T, F, n), np.nan, dt), qd=np.full((T, F, n), np.nan, dt),
+                torque=np.full((T, F, n), np.nan, dt), dq=np.full((T, F, n), np.nan, dt),
+                marker_tracked=np.full((T, F, M, 3), np.nan, dt), marker_goal=np.full((T, F, M, 3), np.nan, dt),
+                level_error=np.full((T, F, L), np.nan, dt), level_cond=np.full((T, F, L), np.nan, dt),
+                dq_bound=np.full((T, F), np.nan, dt), rank=np.zeros((T, F), np.int32),
+            )
         dev = self.device
         args = [self.mdl, self.state, self.work, self.cwork, self.tasks, self.goals, self.rec, self.prm]
         t_compile = _time.perf_counter()
@@ -388,7 +384,8 @@ class Reconstruction:
             chunk = {}
             for name, key in rec_fields:
                 a = getattr(self.rec, name).numpy()[:, : f1 - f0]
-                out[key][:, f0:f1] = a
+                if out is not None:
+                    out[key][:, f0:f1] = a
                 chunk[key] = a
             if sink is not None:
                 sink(f0, f1, chunk)
@@ -406,11 +403,16 @@ class Reconstruction:
     def _result(self, out: dict, status_code: np.ndarray, wall: float) -> Result:
         m0 = self.models[0]
         F = self.nframes
-        with np.errstate(invalid="ignore"):
-            err = np.linalg.norm(out["marker_tracked"] - out["marker_goal"], axis=-1)
-            dqm = out["dq"]
-            dq_max = np.where(np.all(np.isnan(dqm), -1), np.nan, np.nanmax(np.where(np.isnan(dqm), -np.inf, dqm), -1))
-            dq_min = np.where(np.all(np.isnan(dqm), -1), np.nan, np.nanmin(np.where(np.isnan(dqm), np.inf, dqm), -1))
+        err = dq_max = dq_min = None
+        if out is None:
+            out = {k: None for k in ("q", "qd", "torque", "dq", "marker_tracked", "marker_goal", "level_error",
+                                     "level_cond", "dq_bound", "rank")}
+        else:
+            with np.errstate(invalid="ignore"):
+                err = np.linalg.norm(out["marker_tracked"] - out["marker_goal"], axis=-1)
+                dqm = out["dq"]
+                dq_max = np.where(np.all(np.isnan(dqm), -1), np.nan, np.nanmax(np.where(np.isnan(dqm), -np.inf, dqm), -1))
+                dq_min = np.where(np.all(np.isnan(dqm), -1), np.nan, np.nanmin(np.where(np.isnan(dqm), np.inf, dqm), -1))
         controlled = np.zeros((self.T, self.M), np.int32)
         for t, tr in enumerate(self.trials):
             for k, lev in enumerate(tr.tasks.levels, 1):
