@@ -146,12 +146,12 @@ def make_solver(cfg: dict, models, data, trials):
 def _should_stream(cfg: dict, rec) -> bool:
     """Stream frames to the file when asked, or ('auto') when they would not fit comfortably in memory."""
     mode = str(cfg.get("stream", "auto")).lower()
-    if mode in ("true", "1", "yes"):
-        return isinstance(rec, Reconstruction)
-    if mode in ("false", "0", "no"):
+    if not isinstance(rec, Reconstruction) or mode in ("false", "0", "no"):  # the IK baseline keeps its frames
         return False
+    if mode in ("true", "1", "yes"):
+        return True
     per_frame = rec.T * (4 * rec.n + 7 * rec.M + 2 * max(rec.L, 1) + 4) * np.dtype(rec.dtype).itemsize
-    return isinstance(rec, Reconstruction) and per_frame * rec.nframes > 2 * 1024 ** 3
+    return per_frame * rec.nframes > 2 * 1024 ** 3
 
 
 def summarize_file(path: str, meta) -> dict:
