@@ -14,6 +14,9 @@ TRACK = str(ROOT / "experiments" / "track.py")
 
 
 def test_compose_default_config():
+    from mdcwarp.experiment import register_configs
+
+    register_configs()
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
         cfg = compose("track")
         assert cfg.markers.levels == [["RSHO", "LWRA"], ["LELB", "RWRA"]]
