@@ -70,7 +70,9 @@ def upload_models(ns, models: Sequence[Model], device: str, gravity: float = 9.8
     return mdl
 
 
-def alloc_work(ns, trials: int, n: int, device: str):
+def alloc_work(ns, trials: int, n: int, device: str, mass_matrix: bool = True):
+    """Scratch of the dynamics; ``mass_matrix=False`` leaves A as a placeholder (kernels that only
+    need its factor, like the reconstruction step, assemble A straight into L)."""
     w = ns.Work()
     for name in ("p", "sw", "sv", "vw", "vv", "aw", "av", "fw", "fv", "h", "ch"):
         setattr(w, name, alloc((trials, n), ns.vec3, device))
@@ -78,7 +80,7 @@ def alloc_work(ns, trials: int, n: int, device: str):
         setattr(w, name, alloc((trials, n), ns.mat33, device))
     w.cm = alloc((trials, n), ns.scalar, device)
     w.bias = alloc((trials, n), ns.scalar, device)
-    w.A = alloc((trials, n, n), ns.scalar, device)
+    w.A = alloc((trials, n, n) if mass_matrix else (trials, 1, 1), ns.scalar, device)
     w.L = alloc((trials, n, n), ns.scalar, device)
     return w
 

@@ -204,8 +204,9 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
                 w.fv[t, par] = w.fv[t, par] + fv
 
     @wp.func
-    def crba(mdl: ModelArrays, v: int, t: int, w: Work):
-        """Joint-space mass matrix A (composite rigid bodies) into w.A[t] (tree entries only)."""
+    def crba_into(mdl: ModelArrays, v: int, t: int, w: Work, M: wp.array2d(dtype=scalar), full: int):
+        """Joint-space mass matrix by composite rigid bodies into M (n x n): the lower tree entries,
+        and the upper ones too when ``full``. Entries off the tree are never written (zero)."""
         for i in range(mdl.n):
             w.cm[t, i] = mdl.mass[v, i]
             w.ch[t, i] = w.h[t, i]
@@ -226,34 +227,46 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             j = int(i)
             while j >= 0:
                 a = wp.dot(w.sw[t, j], Fw) + wp.dot(w.sv[t, j], Fv)
-                w.A[t, i, j] = a
-                w.A[t, j, i] = a
+                M[i, j] = a
+                if full != 0:
+                    M[j, i] = a
                 j = mdl.parent[j]
 
     @wp.func
+    def crba(mdl: ModelArrays, v: int, t: int, w: Work):
+        """Joint-space mass matrix A (composite rigid bodies) into w.A[t] (symmetric, tree entries)."""
+        crba_into(mdl, v, t, w, w.A[t], 1)
+
+    @wp.func
+    def ltdl_inplace(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar)):
+        """Factor the lower tree entries of A held in Lt into A = L^T D L in place (Featherstone's
+        LTDL: no fill-in for a parent-before-child numbering). Returns the smallest pivot."""
+        for kk in range(mdl.n):
+            k = mdl.n - 1 - kk
+            dk = Lt[k, k]
+            i = mdl.parent[k]
+            while i >= 0:
+                a = Lt[k, i] / dk
+                j = int(i)
+                while j >= 0:
+                    Lt[i, j] = Lt[i, j] - a * Lt[k, j]
+                    j = mdl.parent[j]
+                Lt[k, i] = a
+                i = mdl.parent[i]
+        dmin = Lt[0, 0]
+        for i in range(mdl.n):
+            dmin = wp.min(dmin, Lt[i, i])
+        return dmin
+
+    @wp.func
     def ltdl(mdl: ModelArrays, t: int, w: Work):
-        """Factor A = L^T D L in w.L[t] exploiting the tree (Featherstone's LTDL). Returns min pivot."""
+        """Factor w.A[t] into w.L[t] (copy of the tree entries, then in place). Returns min pivot."""
         for i in range(mdl.n):
             j = int(i)
             while j >= 0:
                 w.L[t, i, j] = w.A[t, i, j]
                 j = mdl.parent[j]
-        for kk in range(mdl.n):
-            k = mdl.n - 1 - kk
-            dk = w.L[t, k, k]
-            i = mdl.parent[k]
-            while i >= 0:
-                a = w.L[t, k, i] / dk
-                j = int(i)
-                while j >= 0:
-                    w.L[t, i, j] = w.L[t, i, j] - a * w.L[t, k, j]
-                    j = mdl.parent[j]
-                w.L[t, k, i] = a
-                i = mdl.parent[i]
-        dmin = w.L[t, 0, 0]
-        for i in range(mdl.n):
-            dmin = wp.min(dmin, w.L[t, i, i])
-        return dmin
+        return ltdl_inplace(mdl, w.L[t])
 
     @wp.func
     def ltdl_solve(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar), x: wp.array(dtype=scalar)):
@@ -477,8 +490,8 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             x_out[t, k] = x
             xdd_out[t, k] = xdd
             marker_jacobian(mdl, t, m, x, w, Jt, 3 * k)
-        crba(mdl, v, t, w)
-        ltdl(mdl, t, w)
+        crba_into(mdl, v, t, w, w.L[t], 0)  # A's lower tree entries straight into the factor's storage
+        ltdl_inplace(mdl, w.L[t])
         for i in range(mdl.n):
             qdd[t, i] = tau[t, i] - w.bias[t, i]
         ltdl_solve(mdl, w.L[t], qdd[t])

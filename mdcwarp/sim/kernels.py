@@ -170,8 +170,8 @@ def _build(scalar):  # noqa: C901
         """Dynamics terms, every level, posture: commanded qdd (c.qdd) and torque."""
         D.forward_kinematics(mdl, v, t, st.q, st.qd, w)
         D.rnea(mdl, v, t, st.qd, st.qd, 0, 1, w, w.bias)
-        D.crba(mdl, v, t, w)
-        D.ltdl(mdl, t, w)
+        D.crba_into(mdl, v, t, w, w.L[t], 0)  # A is only needed as its factor: assemble it in place
+        D.ltdl_inplace(mdl, w.L[t])
         C.begin(mdl, t, c)
         if tasks.jl_on != 0:
             C.joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks)

@@ -202,7 +202,7 @@ class Reconstruction:
         self.nframes = max(d.nframes for d in self.data)
         dns = DK.get(self.scalar)
         self.mdl = upload_models(dns, self.models, dev, self.sim.gravity)
-        self.work = alloc_work(dns, T, n, dev)
+        self.work = alloc_work(dns, T, n, dev, mass_matrix=False)
 
         packed = pack_tasks([tr.tasks for tr in self.trials], m0.marker_names)
         self.packed = packed
