@@ -91,39 +91,29 @@ def estimate_scaling(generic: Model, static: MarkerData, markerset: str, mass: f
         raise ValueError(f"{static.source}: none of the scaling marker pairs of {markerset!r} are present")
     factors = {g: float(np.mean(r)) for g, r in ratios.items()}
     k = float(np.median(list(factors.values())))
-    stature = generic.stature * k
     seg = {g: f / k for g, f in factors.items()}
-    model = build_human(stature, mass if mass is not None else generic.body_mass * k ** 3, sex or generic.sex,
-                        generic.root, seg, markerset=None)
-    model = _copy_markers(model, generic, stature / generic.stature, seg)
-    return model, ScalingReport(stature, seg, ratios)
+    model = scaled_copy(generic, k, seg, mass=mass)
+    if sex and sex != generic.sex:
+        raise ValueError("estimate_scaling keeps the generic model's sex; build the generic model with the other sex")
+    return model, ScalingReport(model.stature, seg, ratios)
 
 
-def _copy_markers(model: Model, generic: Model, k: float, seg: dict) -> Model:
+def scaled_copy(model: Model, stature_factor: float = 1.0, segment_scale: dict | None = None,
+                mass: float | None = None) -> Model:
+    """``model`` with stature x ``stature_factor``, segment factors overridden and body mass
+    ``mass`` [kg] (default: the model's x factor^3); its (possibly registered) marker offsets move
+    with their segments."""
     from dataclasses import replace
 
-    offs = generic.marker_offset.copy()
-    for i, link in enumerate(generic.marker_link):
-        sname = generic.segment_names[generic.dof_segment[link]] if link >= 0 else "pelvis"
-        group = sname[:-2] if sname.endswith(("_l", "_r")) else sname
-        offs[i] *= k * seg.get(sname, seg.get(group, 1.0))
-    return replace(model, marker_names=list(generic.marker_names), marker_link=generic.marker_link.copy(),
-                   marker_offset=offs)
-
-
-def scaled_copy(model: Model, stature_factor: float = 1.0, segment_scale: dict | None = None) -> Model:
-    """``model`` with stature x ``stature_factor`` (mass x factor^3) and segment factors overridden;
-    its (possibly registered) marker offsets move with the segments."""
     seg = {**model.segment_scale, **dict(segment_scale or {})}
     k = float(stature_factor)
-    new = build_human(model.stature * k, model.body_mass * k ** 3, model.sex, model.root, seg, markerset=None)
+    new = build_human(model.stature * k, mass if mass is not None else model.body_mass * k ** 3, model.sex, model.root,
+                      seg, markerset=None)
     rel = {}
     for name in model.segment_names:
         group = name[:-2] if name.endswith(("_l", "_r")) else name
         old = model.segment_scale.get(name, model.segment_scale.get(group, 1.0))
         rel[name] = seg.get(name, seg.get(group, 1.0)) / old
-    from dataclasses import replace
-
     offs = model.marker_offset.copy()
     for i, link in enumerate(model.marker_link):
         sname = model.segment_names[model.dof_segment[link]] if link >= 0 else "pelvis"
