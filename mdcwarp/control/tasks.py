@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -86,7 +86,6 @@ class ControllerSettings:
     jl_kp: float = 400.0
     jl_kv: float = 40.0
     max_rows: int | None = None
-    extra: dict = field(default_factory=dict)
 
 
 def pack_tasks(specs: Sequence[TaskSpec], marker_names: Sequence[str]):

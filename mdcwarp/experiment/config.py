@@ -73,7 +73,7 @@ class SolverConf:
     qd_limit: float = 100.0
     init: str = "lsq"
     nominal: str = "initial"
-    iterations: int = 30  # IK baseline: Gauss-Newton iterations per frame
+    iterations: int = 10  # IK baseline: Gauss-Newton iterations per frame
     ik_damping: float = 1e-3
 
 

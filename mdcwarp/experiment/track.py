@@ -10,6 +10,7 @@ import json
 import logging
 import os
 import warnings
+from dataclasses import fields
 
 import numpy as np
 
@@ -55,15 +56,15 @@ def data_from_config(dc: dict, model: Model) -> MarkerData:
     raise ValueError(f"unknown data kind {kind!r}: use data=tai_chi, data=c3d or data=trc")
 
 
+def _pick(cls, sc: dict):
+    """An instance of dataclass ``cls`` from the keys of ``sc`` it has (its own defaults for the rest)."""
+    names = {f.name for f in fields(cls)}
+    return cls(**{k: v for k, v in sc.items() if k in names})
+
+
 def settings_from_config(sc: dict) -> tuple[SimSettings, ControllerSettings]:
-    sim = SimSettings(dt=float(sc.get("dt", 1e-3)), settle=float(sc.get("settle", 1.0)), chunk=int(sc.get("chunk", 256)),
-                      qd_limit=float(sc.get("qd_limit", 100.0)),
-                      cutoff_hz=None if sc.get("cutoff_hz") is None else float(sc["cutoff_hz"]),
-                      max_gap=float(sc.get("max_gap", 0.1)), init=sc.get("init", "lsq"),
-                      nominal=sc.get("nominal", "initial"))
-    ctrl = ControllerSettings(vmax=float(sc.get("vmax", 1.0)), sr_eps=float(sc.get("sr_eps", 1e-5)),
-                              sr_damp=float(sc.get("sr_damp", 1e-2)), joint_limits=bool(sc.get("joint_limits", False)))
-    return sim, ctrl
+    """Solver config group -> (SimSettings, ControllerSettings); defaults live in those dataclasses."""
+    return _pick(SimSettings, sc), _pick(ControllerSettings, sc)
 
 
 def summarize(result) -> dict:

@@ -205,7 +205,6 @@ class Reconstruction:
         self.work = alloc_work(dns, T, n, dev, mass_matrix=False)
 
         packed = pack_tasks([tr.tasks for tr in self.trials], m0.marker_names)
-        self.packed = packed
         L = packed["L"]
         self.L = L
         R = 3 * packed["widest"]
