@@ -3,12 +3,14 @@
 import numpy as np
 
 
-def prioritized_qdd(A, levels, qdd_posture=None, rcond=1e-10):
+def prioritized_qdd(A, levels, qdd_posture=None, rcond=1e-10, metric="mass"):
     """Accelerations of the prioritized operational-space controller with full compensation.
 
     A: (n, n) mass matrix; levels: list of (J_k (r, n), e_k (r,)) with e_k = xdd*_k - Jdot_k qdot,
-    highest first; qdd_posture: (n,) posture acceleration projected into the remaining null space.
-    Returns (qdd, N) with N the null-space projector left after all levels.
+    highest first; qdd_posture: (n,) posture acceleration projected into the remaining null space,
+    A-orthogonally (metric 'mass': N qdd_p) or Euclidean-orthogonally ('joint': (I - pinv(J) J) qdd_p
+    with J every level's rows stacked). Returns (qdd, N) with N the dynamically consistent
+    null-space projector left after all levels.
     """
     n = A.shape[0]
     Ainv = np.linalg.inv(A)
@@ -22,5 +24,27 @@ def prioritized_qdd(A, levels, qdd_posture=None, rcond=1e-10):
         qdd = qdd + Jbar @ (e - J @ qdd)
         N = N - Jbar @ Jp
     if qdd_posture is not None:
-        qdd = qdd + N @ qdd_posture
+        if metric == "mass":
+            qdd = qdd + N @ qdd_posture
+        else:
+            Js = np.vstack([J for J, _ in levels])
+            qdd = qdd + qdd_posture - np.linalg.pinv(Js, rcond=rcond) @ (Js @ qdd_posture)
     return qdd, N
+
+
+def onto_markers(dyn, q, markers, x_target, iterations=10, rcond=1e-8):
+    """(K, n) configurations closest to q (K, n) in the A(q)-metric whose markers sit at x_target (K, m, 3).
+
+    Gauss-Newton with the dynamically consistent inverse, q <- q + Jbar (x_target - x(q)); its
+    first step is the linearisation Jbar_x Dx_x that the joint-error estimate records.
+    """
+    q = np.array(q, float)
+    xt = np.asarray(x_target).reshape(len(q), -1)
+    for _ in range(iterations):
+        A = dyn.crba(q)
+        J = dyn.marker_jacobians(q, None, markers)[3]
+        x = dyn.marker_positions(q, markers).reshape(len(q), -1)
+        for k in range(len(q)):
+            AiJt = np.linalg.solve(A[k], J[k].T)
+            q[k] = q[k] + AiJt @ np.linalg.pinv(J[k] @ AiJt, rcond=rcond, hermitian=True) @ (xt[k] - x[k])
+    return q

@@ -37,10 +37,12 @@ def _task_terms(model, q, qd, markers):
     return J[0], xdd[0].ravel()
 
 
-def test_matches_dense_reference(setup):
-    """kp = kv = 0 and goals held (t < 0): xdd* = 0, so e_k = -Jdot_k qd; posture qdd_p = -qd."""
+@pytest.mark.parametrize("metric", ["joint", "mass"])
+def test_matches_dense_reference(setup, metric):
+    """kp = kv = 0 and goals held (t < 0): xdd* = 0, so e_k = -Jdot_k qd; posture qdd_p = -qd
+    projected in either null-space metric."""
     model, data, q, qd = setup
-    qdd, tau = _evaluate(model, data, [[L1, L2, L3]], q, qd)
+    qdd, tau = _evaluate(model, data, [[L1, L2, L3]], q, qd, posture_metric=metric)
     dyn = Dynamics(model, trials=1, dtype="float64", device="cpu")
     A = dyn.crba(q)[0]
     b = dyn.bias_forces(q, qd)[0]
@@ -48,7 +50,7 @@ def test_matches_dense_reference(setup):
     for L in (L1, L2, L3):
         J, jdqd = _task_terms(model, q, qd, L)
         levels.append((J, -jdqd))
-    ref, _ = prioritized_qdd(A, levels, -qd[0])
+    ref, _ = prioritized_qdd(A, levels, -qd[0], metric=metric)
     assert np.abs(qdd[0] - ref).max() < 1e-8 * np.abs(ref).max()
     assert np.abs(tau[0] - (A @ ref + b)).max() < 1e-8 * np.abs(tau[0]).max()
 
@@ -78,10 +80,11 @@ def test_lower_levels_leave_higher_task_accelerations_unchanged(setup):
     assert np.abs(dtau).max() > 1e-3  # the lower levels did command something
 
 
-def test_posture_does_not_disturb_marker_tasks(setup):
+@pytest.mark.parametrize("metric", ["joint", "mass"])
+def test_posture_does_not_disturb_marker_tasks(setup, metric):
     model, data, q, qd = setup
-    soft, _ = _evaluate(model, data, [[L1, L2]], q, qd, post=(1.0, 1.0))
-    stiff, _ = _evaluate(model, data, [[L1, L2]], q, qd, post=(400.0, 40.0))
+    soft, _ = _evaluate(model, data, [[L1, L2]], q, qd, post=(1.0, 1.0), posture_metric=metric)
+    stiff, _ = _evaluate(model, data, [[L1, L2]], q, qd, post=(400.0, 40.0), posture_metric=metric)
     assert np.abs(soft - stiff).max() > 1.0  # the posture did act
     for L in (L1, L2):
         J, _ = _task_terms(model, q, qd, L)

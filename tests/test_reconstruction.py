@@ -10,7 +10,7 @@ from mdcwarp.data import tai_chi
 from mdcwarp.dynamics import Dynamics
 from mdcwarp.model import build_human
 from mdcwarp.sim import Reconstruction, SimSettings, Trial
-from reference import prioritized_qdd
+from reference import onto_markers, prioritized_qdd
 
 
 @pytest.fixture(scope="module")
@@ -42,10 +42,52 @@ def full_run():
     return model, levels, rec.run(progress=False)
 
 
-def test_determined_joint_error_within_bound(full_run):
-    """P (q - q_true), P = Jbar_x J_x the projector onto what the controlled markers determine,
-    stays within the recorded bound ||Jbar_x|| ||Dx_x|| on >= 99 % of frames after 0.5 s
-    (41 markers in 7 levels, no noise). The estimate dq = Jbar_x Dx_x predicts q_true - q."""
+def test_determined_joint_error_within_bound_paper_markers(paper_run):
+    """The paper's four markers, no noise: the joint error the controlled markers determine stays
+    within the recorded bound ||Jbar_x|| ||Dx_x|| on >= 99 % of frames after 0.5 s.
+
+    The determined part is q - q*, with q* the configuration closest to q (A-metric) that puts the
+    controlled markers exactly on the truth's (Gauss-Newton, tests/reference.py). Its
+    linearisation at q is Jbar_x J_x (q - q_true) only while q - q_true is small in every
+    direction; with four markers the undetermined directions (right arm swivel, pronation,
+    wrists, neck, legs) sit at the posture's nominal values, 10-15 degrees from the truth, and
+    the curvature of the marker map over that distance exceeds the sub-micrometre tracking error,
+    so the projector taken at q is not the determined error there (see the 41-marker test)."""
+    model, data, res = paper_run
+    frames = np.flatnonzero(res.time >= 0.5)[::4]
+    markers = [m for lv in PAPER_LEVELS for m in lv]
+    q = res.q[0, frames]
+    dyn = Dynamics(model, trials=len(frames), dtype="float64", device="cpu")
+    x_true = dyn.marker_positions(res.q_true[0, frames], markers)
+    q_star = onto_markers(dyn, q, markers, x_true)
+    assert np.abs(dyn.marker_positions(q_star, markers) - x_true).max() < 1e-9
+    determined = np.linalg.norm(q - q_star, axis=1)
+    bound = res.dq_bound[0, frames]
+    assert np.mean(determined <= bound) >= 0.99, np.mean(determined <= bound)
+    assert np.median(determined / bound) > 0.01  # the bound is not vacuous
+    # the recorded estimate dq = Jbar_x Dx_x is that correction, q* - q
+    err = np.linalg.norm(res.dq[0, frames] - (q_star - q), axis=1)
+    assert np.median(err / determined) < 0.05
+
+
+def test_posture_holds_the_undetermined_directions(paper_run):
+    """With the joint-metric posture the coordinates the four markers leave free stay near their
+    start values: no coordinate is off the truth by more than 25 degrees RMS (the truth moves
+    those coordinates by up to 0.28 rad). The dynamically consistent projection let light
+    distal joints drift by 60-230 degrees here."""
+    model, _, res = paper_run
+    sel = res.time >= 0.5
+    rms = np.sqrt(np.mean((res.q[0, sel] - res.q_true[0, sel]) ** 2, axis=0))
+    rot = np.array(["pelvis_t" not in d for d in model.dof_names])  # angles only
+    worst = model.dof_names[int(np.argmax(np.where(rot, rms, 0)))]
+    assert np.degrees(rms[rot]).max() < 25.0, (worst, np.degrees(rms[rot]).max())
+
+
+def test_determined_joint_error_within_bound_41_markers(full_run):
+    """41 markers in 7 levels, no noise: here q stays close to q_true in every direction, so the
+    linear form holds: P (q - q_true), P = Jbar_x J_x the projector onto what the controlled
+    markers determine, stays within ||Jbar_x|| ||Dx_x|| on >= 99 % of frames after 0.5 s, and
+    the estimate dq = Jbar_x Dx_x predicts q_true - q."""
     model, levels, res = full_run
     assert res.status == ["ok"]
     frames = np.flatnonzero(res.time >= 0.5)[::3]

@@ -8,5 +8,6 @@ max_gap: 0.1       # [s] gaps up to this long are spline-filled
 vmax: 1.0          # [m/s] saturation of the position-error velocity
 sr_eps: 1.0e-5     # relative cut-off on a row's residual Lambda^-1 (singularity robustness)
 sr_damp: 1.0e-2     # relative damping lambda of the task-space inverse (near-singular directions)
+posture_metric: joint  # null-space metric of the posture: joint (Euclidean) | mass (dynamically consistent)
 joint_limits: false
 qd_limit: 100.0    # [rad/s | m/s] divergence threshold

@@ -64,6 +64,7 @@ def _build(scalar):  # noqa: C901
         vmax: scalar  # [m/s] saturation of the position-error velocity (Kp/Kv) e
         sr_eps: scalar  # relative eigenvalue cut-off of Lambda^-1
         sr_damp: scalar  # relative damping of the task-space inverse
+        post_metric: int  # posture null-space metric: 1 joint (Euclidean), 0 mass (dynamically consistent)
         jl_on: int  # joint-limit task at the top of the hierarchy
         jl_margin: scalar  # [rad] activation margin inside the limits
         jl_kp: scalar
@@ -347,17 +348,49 @@ def _build(scalar):  # noqa: C901
     @wp.func
     def posture(mdl: ModelArrays, t: int, q: wp.array2d(dtype=scalar), qd: wp.array2d(dtype=scalar),
                 w: Work, c: CWork, tasks: Tasks):
-        """z += projection of D^1/2 L qdd_posture off the task basis (joint PD in the null space)."""
+        """z += the posture acceleration p = kp (q_n - q) - kv qd, restricted to the null space of
+        every task level.
+
+        ``post_metric`` 1 (joint): p is projected Euclidean-orthogonally in joint space off the
+        task rows (their joint-space span is L^T D^1/2 U~, orthonormalised here in c.Bw), so the
+        null-space motion is the one closest to p in radians (metres for root slides). 0 (mass):
+        p is projected A-orthogonally (dynamically consistent, U~ in whitened coordinates); that
+        choice lets a posture error on a heavy joint drive light joints (forearm, hand) far off.
+        Either way the result is finally projected off U~, so higher levels stay untouched."""
         n = mdl.n
         qn = tasks.q_nominal[t % tasks.q_nominal.shape[0]]
         kp = tasks.post_kp[t]
         kv = tasks.post_kv[t]
         p = c.tmp[t]
         pw = c.tmp2[t]
+        nb = c.nb[t]
+        Lt = w.L[t]
         for i in range(n):
             p[i] = tasks.post_mask[i] * kp * (qn[i] - q[t, i]) - kv * qd[t, i]
-        D.whiten(mdl, w.L[t], p, pw)
-        for b in range(c.nb[t]):
+        if tasks.post_metric != 0 and nb > 0:
+            V = c.Bw[t]
+            kept = int(0)
+            for b in range(nb):
+                Vb = V[kept]
+                for i in range(n):
+                    Vb[i] = zero
+                D.whitened_force(mdl, Lt, c.U[t, b], Vb)  # joint-space task row direction
+                nrm0 = dot_rows(Vb, Vb, n)
+                for a in range(kept):
+                    cf = dot_rows(V[a], Vb, n)
+                    for i in range(n):
+                        Vb[i] = Vb[i] - cf * V[a, i]
+                nrm = dot_rows(Vb, Vb, n)
+                if nrm > tasks.sr_eps * nrm0 and nrm > tiny:
+                    sc = one / wp.sqrt(nrm)
+                    for i in range(n):
+                        Vb[i] = Vb[i] * sc
+                    cf = dot_rows(Vb, p, n)
+                    for i in range(n):
+                        p[i] = p[i] - cf * Vb[i]
+                    kept += 1
+        D.whiten(mdl, Lt, p, pw)
+        for b in range(nb):
             Ub = c.U[t, b]
             cf = dot_rows(Ub, pw, n)
             for i in range(n):

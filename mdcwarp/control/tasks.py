@@ -28,8 +28,8 @@ class TaskSpec:
     levels: Sequence[Sequence[str]] = PAPER_LEVELS
     kp: float | Sequence[float] = 400.0
     kv: float | Sequence[float] = 40.0
-    posture_kp: float = 4.0
-    posture_kv: float = 4.0
+    posture_kp: float = 25.0
+    posture_kv: float = 10.0
 
     def gains(self) -> tuple[np.ndarray, np.ndarray]:
         L = len(self.levels)
@@ -73,6 +73,10 @@ class ControllerSettings:
         vmax: [m/s] saturation of the velocity the position error may command (Kp/Kv e).
         sr_eps: eigenvalues of a level's Lambda^-1 below sr_eps x its largest raw diagonal are dropped.
         sr_damp: relative damping lambda of the task-space inverse (sigma / (sigma^2 + lambda^2)).
+        posture_metric: metric of the posture's null-space projection: 'joint' (Euclidean in
+            joint coordinates: the null-space motion closest to the posture PD; default) or
+            'mass' (A-metric, dynamically consistent; light distal joints then absorb the
+            posture's corrections and drift).
         joint_limits: enable the joint-limit task at the top of the hierarchy.
         jl_margin [rad], jl_kp [1/s^2], jl_kv [1/s]: its activation margin and gains.
         max_rows: rows per level at most (3 per marker); None: from the largest level.
@@ -81,6 +85,7 @@ class ControllerSettings:
     vmax: float = 1.0
     sr_eps: float = 1e-5
     sr_damp: float = 1e-2
+    posture_metric: str = "joint"
     joint_limits: bool = False
     jl_margin: float = 0.02
     jl_kp: float = 400.0

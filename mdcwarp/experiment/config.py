@@ -33,8 +33,8 @@ class MarkersConf:
 class GainsConf:
     kp: Any = 400.0  # [1/s^2] one value or one per level
     kv: Any = 40.0  # [1/s]
-    posture_kp: float = 4.0
-    posture_kv: float = 4.0
+    posture_kp: float = 25.0
+    posture_kv: float = 10.0
 
 
 @dataclass
@@ -69,6 +69,7 @@ class SolverConf:
     vmax: float = 1.0
     sr_eps: float = 1e-5
     sr_damp: float = 1e-2
+    posture_metric: str = "joint"
     joint_limits: bool = False
     qd_limit: float = 100.0
     init: str = "lsq"

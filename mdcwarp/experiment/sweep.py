@@ -90,8 +90,8 @@ def expand_trials(levels: list[list[str]], gains: dict, sweep: dict | None):
         kv, kv_swept = _axis(sweep, "kv_ratio", 2.0)
     else:
         kv, kv_swept = _axis(sweep, "kv", gains.get("kv", 40.0))
-    pkp, pkp_swept = _axis(sweep, "posture_kp", gains.get("posture_kp", 4.0))
-    pkv, pkv_swept = _axis(sweep, "posture_kv", gains.get("posture_kv", 4.0))
+    pkp, pkp_swept = _axis(sweep, "posture_kp", gains.get("posture_kp", TaskSpec.posture_kp))
+    pkv, pkv_swept = _axis(sweep, "posture_kv", gains.get("posture_kv", TaskSpec.posture_kv))
     ss, ss_swept = _axis(sweep, "stature_scale", 1.0)
     seg = dict(sweep.get("segment_scale") or {})
     seg_keys = sorted(seg)

@@ -169,6 +169,8 @@ class Reconstruction:
         if s.chunk < 1:
             raise ValueError(f"sim.chunk must be >= 1 frame, got {s.chunk!r}")
         c = self.ctrl
+        if c.posture_metric not in ("joint", "mass"):
+            raise ValueError(f"controller.posture_metric={c.posture_metric!r}: use 'joint' or 'mass'")
         for name in ("vmax", "sr_eps", "sr_damp", "jl_margin", "jl_kp", "jl_kv"):
             v = getattr(c, name)
             if not np.isfinite(v) or v < 0 or (name == "vmax" and v == 0):
@@ -227,6 +229,7 @@ class Reconstruction:
         tk.q_nominal = wp.array(np.zeros((1, n), self.dtype), dtype=s, device=dev)
         c = self.ctrl
         tk.vmax, tk.sr_eps, tk.sr_damp = s(c.vmax), s(c.sr_eps), s(c.sr_damp)
+        tk.post_metric = int(c.posture_metric == "joint")
         tk.jl_on, tk.jl_margin, tk.jl_kp, tk.jl_kv = int(c.joint_limits), s(c.jl_margin), s(c.jl_kp), s(c.jl_kv)
         self.tasks = tk
 
