@@ -1,5 +1,5 @@
 # Hamner et al. (2010) subject 02 running (60 Hz, Delaware marker set), scaled from its static trial.
-# Use with: model.markerset=delaware markers=delaware
+# Use with: model.markerset=delaware markers=delaware_flat (or markers=delaware: 7 levels)
 defaults:
   - trc
   - _self_
