@@ -3,7 +3,10 @@ side by side with mujoco_warp's smooth-dynamics chain and step (same process, sa
 
 Prints JSON lines (one per configuration) and a table. Usage:
     python benchmarks/gpu_throughput.py [--device cuda:0] [--trials 1024 8192 32768 131072]
-        [--repeats 5] [--no-mujoco-warp] [--frames 4]
+        [--repeats 5] [--no-mujoco-warp] [--frames 4] [--stages]
+
+``--stages`` adds rows ``dmc_stage`` 1/2/3: the step cut after the dynamics terms, after the
+marker levels, after posture and torque (the rest is forward dynamics, integration, recording).
 """
 
 from __future__ import annotations
@@ -55,7 +58,12 @@ def timed(fn, repeats, device):
     return statistics.median(ts), min(ts)
 
 
-def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256):
+STAGES = {1: "dynamics terms (FK, RNEA, CRBA, LTDL)", 2: "+ marker levels", 3: "+ posture, torque"}
+
+
+def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, profile=0):
+    """ns per trial-step of the whole step (profile 0) or of its first stages (profile 1-3: the
+    same state repeated, nothing recorded or integrated; differences place the time)."""
     model = build_human()
     rec = Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * T, device=device,
                          sim=SimSettings(settle=0.0, chunk=max(frames, 1), init="nominal"))
@@ -63,15 +71,16 @@ def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256):
     nsteps = frames * rec.spf
     graph = None
     if str(device).startswith("cuda"):
-        rec.step(nsteps, block_dim)
+        rec.step(nsteps, block_dim, profile)
         with wp.ScopedCapture(device=rec.device) as cap:
-            rec.step(nsteps, block_dim)
+            rec.step(nsteps, block_dim, profile)
         graph = cap.graph
-    run = (lambda: wp.capture_launch(graph)) if graph is not None else (lambda: rec.step(nsteps, block_dim))
+    run = (lambda: wp.capture_launch(graph)) if graph is not None else (lambda: rec.step(nsteps, block_dim, profile))
     med, best = timed(run, repeats, rec.device)
     mem = struct_bytes(rec.mdl, rec.state, rec.work, rec.cwork, rec.tasks, rec.goals, rec.rec)
     st = rec.state.status.numpy()
-    return dict(bench="dmc_step", hierarchy=name, device=rec.device, dtype="float32", trials=T, dof=model.n,
+    extra = {} if profile == 0 else dict(stage=profile, stage_name=STAGES[profile])
+    return dict(bench="dmc_step" if profile == 0 else "dmc_stage", **extra, hierarchy=name, device=rec.device, dtype="float32", trials=T, dof=model.n,
                 markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=med / (nsteps * T),
                 min_s_per_trial_step=best / (nsteps * T), trial_steps_per_s=nsteps * T / med,
                 bytes_per_trial=mem / T, steps_per_launch=nsteps, graph=graph is not None, diverged=int((st == 1).sum()),
@@ -148,6 +157,7 @@ def main(argv=None):
     p.add_argument("--no-mujoco-warp", action="store_true")
     p.add_argument("--only", default=None, help="comma list of benches to run")
     p.add_argument("--block-dim", type=int, nargs="+", default=[256], help="thread-block sizes of the step kernel")
+    p.add_argument("--stages", action="store_true", help="also time the step's first stages (where the time goes)")
     a = p.parse_args(argv)
     init()
     dev = resolve_device(a.device)
@@ -172,6 +182,9 @@ def main(argv=None):
             if only is None or name in only:
                 for bd in a.block_dim:
                     emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, bd))
+                if a.stages:
+                    for stage in STAGES:
+                        emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0], stage))
     print("\nbench                 hierarchy  trials   ns/trial-step   ratio to mjw chain / step")
     for r in rows:
         if "median_s_per_trial_step" not in r:
@@ -182,7 +195,8 @@ def main(argv=None):
         if ref and not r["bench"].startswith("mjw"):
             rat = f"{r['median_s_per_trial_step'] / ref.get('mjw_smooth_chain', np.nan):6.2f} / " \
                   f"{r['median_s_per_trial_step'] / ref.get('mjw_step', np.nan):6.2f}"
-        print(f"{r['bench']:21s} {r.get('hierarchy', ''):9s} {r['trials']:7d} {1e9 * r['median_s_per_trial_step']:12.1f}   {rat}")
+        label = r["bench"] + (f" {r['stage']}" if "stage" in r else "")
+        print(f"{label:21s} {r.get('hierarchy', ''):9s} {r['trials']:7d} {1e9 * r['median_s_per_trial_step']:12.1f}   {rat}")
 
 
 if __name__ == "__main__":

@@ -94,6 +94,8 @@ def _build(scalar):  # noqa: C901
         tmp: wp.array2d(dtype=scalar)  # (T, n)
         tmp2: wp.array2d(dtype=scalar)  # (T, n)
         Bw: wp.array3d(dtype=scalar)  # (T, R, n) unwhitened basis vectors of one level (recorded frames)
+        Vq: wp.array3d(dtype=scalar)  # (T, n, n) orthonormal joint-space basis of the task rows (posture)
+        nv: wp.array(dtype=wp.int32)  # (T,) its size; -1 until first built
         nb: wp.array(dtype=wp.int32)  # (T,) basis size (rank taken by the tasks)
         dx2: wp.array(dtype=scalar)  # (T,) ||Dx_x||^2 [m^2]
 
@@ -347,16 +349,18 @@ def _build(scalar):  # noqa: C901
 
     @wp.func
     def posture(mdl: ModelArrays, t: int, q: wp.array2d(dtype=scalar), qd: wp.array2d(dtype=scalar),
-                w: Work, c: CWork, tasks: Tasks):
+                w: Work, c: CWork, tasks: Tasks, refresh: int):
         """z += the posture acceleration p = kp (q_n - q) - kv qd, restricted to the null space of
         every task level.
 
-        ``post_metric`` 1 (joint): p is projected Euclidean-orthogonally in joint space off the
-        task rows (their joint-space span is L^T D^1/2 U~, orthonormalised here in c.Bw), so the
+        ``post_metric`` 1 (joint): p is first projected Euclidean-orthogonally in joint space off
+        the task rows (their joint-space span is L^T D^1/2 U~, orthonormalised into c.Vq), so the
         null-space motion is the one closest to p in radians (metres for root slides). 0 (mass):
-        p is projected A-orthogonally (dynamically consistent, U~ in whitened coordinates); that
-        choice lets a posture error on a heavy joint drive light joints (forearm, hand) far off.
-        Either way the result is finally projected off U~, so higher levels stay untouched."""
+        p is projected A-orthogonally only (dynamically consistent, U~ in whitened coordinates);
+        that lets a posture error on a heavy joint drive light joints (forearm, hand) far off.
+        Either way the result is finally projected off U~, so the higher levels stay untouched
+        exactly; the joint-space basis is only a preference inside that null space, so it is
+        rebuilt when ``refresh`` is set (once per capture frame) and reused in between."""
         n = mdl.n
         qn = tasks.q_nominal[t % tasks.q_nominal.shape[0]]
         kp = tasks.post_kp[t]
@@ -367,28 +371,31 @@ def _build(scalar):  # noqa: C901
         Lt = w.L[t]
         for i in range(n):
             p[i] = tasks.post_mask[i] * kp * (qn[i] - q[t, i]) - kv * qd[t, i]
-        if tasks.post_metric != 0 and nb > 0:
-            V = c.Bw[t]
-            kept = int(0)
-            for b in range(nb):
-                Vb = V[kept]
+        if tasks.post_metric != 0:
+            V = c.Vq[t]
+            if refresh != 0 or c.nv[t] < 0:
+                kept = int(0)
+                for b in range(nb):
+                    Vb = V[kept]
+                    for i in range(n):
+                        Vb[i] = zero
+                    D.whitened_force(mdl, Lt, c.U[t, b], Vb)  # joint-space direction of a task row
+                    nrm0 = dot_rows(Vb, Vb, n)
+                    for a in range(kept):
+                        cf = dot_rows(V[a], Vb, n)
+                        for i in range(n):
+                            Vb[i] = Vb[i] - cf * V[a, i]
+                    nrm = dot_rows(Vb, Vb, n)
+                    if nrm > tasks.sr_eps * nrm0 and nrm > tiny:
+                        sc = one / wp.sqrt(nrm)
+                        for i in range(n):
+                            Vb[i] = Vb[i] * sc
+                        kept += 1
+                c.nv[t] = kept
+            for a in range(c.nv[t]):
+                cf = dot_rows(V[a], p, n)
                 for i in range(n):
-                    Vb[i] = zero
-                D.whitened_force(mdl, Lt, c.U[t, b], Vb)  # joint-space task row direction
-                nrm0 = dot_rows(Vb, Vb, n)
-                for a in range(kept):
-                    cf = dot_rows(V[a], Vb, n)
-                    for i in range(n):
-                        Vb[i] = Vb[i] - cf * V[a, i]
-                nrm = dot_rows(Vb, Vb, n)
-                if nrm > tasks.sr_eps * nrm0 and nrm > tiny:
-                    sc = one / wp.sqrt(nrm)
-                    for i in range(n):
-                        Vb[i] = Vb[i] * sc
-                    cf = dot_rows(Vb, p, n)
-                    for i in range(n):
-                        p[i] = p[i] - cf * Vb[i]
-                    kept += 1
+                    p[i] = p[i] - cf * V[a, i]
         D.whiten(mdl, Lt, p, pw)
         for b in range(nb):
             Ub = c.U[t, b]

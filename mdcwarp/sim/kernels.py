@@ -74,6 +74,8 @@ def _build(scalar):  # noqa: C901
         spf: int  # control steps per capture frame
         settle_steps: int
         qd_limit: scalar  # [rad/s | m/s] |qd| above this flags the trial as diverged
+        profile: int  # 0: normal. For timing only, 1/2/3 stop after the dynamics terms / the marker
+        # levels / posture and torque, with no recording and no integration (the state stays put)
 
     @wp.func
     def goal_at(g: Goals, d: int, m: int, tau: scalar):
@@ -165,20 +167,24 @@ def _build(scalar):  # noqa: C901
         rec.rank[t, slot] = c.nb[t]
 
     @wp.func
-    def control(mdl: ModelArrays, v: int, t: int, d: int, tau: scalar, slot: int, use_posture: int,
-                st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record, torque: wp.array(dtype=scalar)):
-        """Dynamics terms, every level, posture: commanded qdd (c.qdd) and torque."""
+    def control(mdl: ModelArrays, v: int, t: int, d: int, tau: scalar, slot: int, use_posture: int, refresh: int,
+                stop: int, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
+                torque: wp.array(dtype=scalar)):
+        """Dynamics terms, every level, posture: commanded qdd (c.qdd) and torque (``stop`` 1 or 2
+        ends after the dynamics terms or the marker levels; timing only)."""
         D.forward_kinematics(mdl, v, t, st.q, st.qd, w)
         D.rnea(mdl, v, t, st.qd, st.qd, 0, 1, w, w.bias)
         D.crba_into(mdl, v, t, w, w.L[t], 0)  # A is only needed as its factor: assemble it in place
         D.ltdl_inplace(mdl, w.L[t])
-        C.begin(mdl, t, c)
-        if tasks.jl_on != 0:
-            C.joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks)
-        marker_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec)
-        if use_posture != 0:
-            C.posture(mdl, t, st.q, st.qd, w, c, tasks)
-        C.finish(mdl, t, w, c, torque)
+        if stop != 1:
+            C.begin(mdl, t, c)
+            if tasks.jl_on != 0:
+                C.joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks)
+            marker_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec)
+            if stop != 2:
+                if use_posture != 0:
+                    C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
+                C.finish(mdl, t, w, c, torque)
 
     @wp.kernel(enable_backward=False, module="unique")
     def step_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
@@ -195,12 +201,17 @@ def _build(scalar):  # noqa: C901
                 tau = scalar(k - prm.settle_steps) * prm.dt
                 slot = int(-1)
                 kk = k - prm.settle_steps
-                if kk >= 0 and kk % prm.spf == 0:
+                if kk >= 0 and kk % prm.spf == 0 and prm.profile == 0:
                     slot = (kk / prm.spf) % rec.chunk
+                refresh = int(k % prm.spf == 0)
+                if prm.profile != 0:
+                    refresh = int(it % prm.spf == 0)
                 gam = c.tmp[t]
-                control(mdl, v, t, d, tau, slot, 1, st, w, c, tasks, g, rec, gam)
+                control(mdl, v, t, d, tau, slot, 1, refresh, prm.profile, st, w, c, tasks, g, rec, gam)
                 if slot >= 0:
                     record(mdl, v, t, d, tau, slot, st, w, c, g, rec, gam)
+                if prm.profile != 0:
+                    continue
                 # the simulated model: forward dynamics of the commanded torque
                 qdd = c.qdd[t]
                 for i in range(n):
@@ -228,7 +239,7 @@ def _build(scalar):  # noqa: C901
         v = st.model_id[t]
         d = g.data_id[t]
         n = mdl.n
-        control(mdl, v, t, d, tau_time, 0, use_posture, st, w, c, tasks, g, rec, gamma_out[t])
+        control(mdl, v, t, d, tau_time, 0, use_posture, 1, 0, st, w, c, tasks, g, rec, gamma_out[t])
         for i in range(n):
             qdd_out[t, i] = c.qdd[t, i]
 

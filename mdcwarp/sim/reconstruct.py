@@ -246,6 +246,9 @@ class Reconstruction:
             setattr(cw, name, alloc((T, n), s, dev))
         cw.Bw = alloc((T, max(R, n), n), s, dev)
         cw.nb = wp.zeros(T, dtype=wp.int32, device=dev)
+        joint_posture = c.posture_metric == "joint"
+        cw.Vq = alloc((T, n, n) if joint_posture else (T, 1, 1), s, dev)
+        cw.nv = wp.full(T, -1, dtype=wp.int32, device=dev)
         cw.dx2 = alloc((T,), s, dev)
         self.cwork = cw
 
@@ -288,6 +291,7 @@ class Reconstruction:
         prm.spf = self.spf
         prm.settle_steps = self.settle_steps
         prm.qd_limit = s(self.sim.qd_limit)
+        prm.profile = 0
         self.prm = prm
 
         st = ns.State()
@@ -436,12 +440,22 @@ class Reconstruction:
                       status=status, controlled=controlled, dof_names=list(m0.dof_names),
                       marker_names=list(m0.marker_names), trials=self.trials, q_true=q_true, info=info, **out)
 
-    def step(self, nsteps: int, block_dim: int = 256) -> None:
+    def step(self, nsteps: int, block_dim: int = 256, profile: int = 0) -> None:
         """Advance every trial by ``nsteps`` control steps (one launch; recording as in :meth:`run`).
-        For benchmarks and custom loops; :meth:`run` is the normal entry point."""
-        wp.launch(self.ns.step_kernel, dim=self.T,
-                  inputs=[self.mdl, self.state, self.work, self.cwork, self.tasks, self.goals, self.rec, self.prm,
-                          int(nsteps)], device=self.device, block_dim=block_dim)
+        For benchmarks and custom loops; :meth:`run` is the normal entry point.
+
+        ``profile`` (timing only) 1, 2 or 3 repeats the step's first stages ``nsteps`` times on the
+        current state and stops after the dynamics terms (FK, RNEA, CRBA, LTDL), after the
+        marker levels, or after posture and torque; nothing is recorded or integrated."""
+        if profile not in (0, 1, 2, 3):
+            raise ValueError(f"profile={profile!r}: use 0 (normal step) or 1, 2, 3 (timing stages)")
+        self.prm.profile = int(profile)
+        try:
+            wp.launch(self.ns.step_kernel, dim=self.T,
+                      inputs=[self.mdl, self.state, self.work, self.cwork, self.tasks, self.goals, self.rec, self.prm,
+                              int(nsteps)], device=self.device, block_dim=block_dim)
+        finally:
+            self.prm.profile = 0
 
     def evaluate_controller(self, q, qd, time: float, posture: bool = True):
         """One controller evaluation at state (q, qd) (T, n) and data time [s], without stepping.
