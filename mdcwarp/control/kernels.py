@@ -96,6 +96,9 @@ def _build(scalar):  # noqa: C901
         Bw: wp.array3d(dtype=scalar)  # (T, R, n) unwhitened basis vectors of one level (recorded frames)
         Vq: wp.array3d(dtype=scalar)  # (T, n, n) orthonormal joint-space basis of the task rows (posture)
         nv: wp.array(dtype=wp.int32)  # (T,) its size; -1 until first built
+        sup: wp.array2d(dtype=wp.int32)  # (T, n) DoFs that move some controlled marker this step (support)
+        insup: wp.array2d(dtype=wp.int32)  # (T, n) 1 where a DoF is in the support
+        nsup: wp.array(dtype=wp.int32)  # (T,) support size
         nb: wp.array(dtype=wp.int32)  # (T,) basis size (rank taken by the tasks)
         dx2: wp.array(dtype=scalar)  # (T,) ||Dx_x||^2 [m^2]
 
@@ -105,6 +108,35 @@ def _build(scalar):  # noqa: C901
         for i in range(n):
             s += a[i] * b[i]
         return s
+
+    @wp.func
+    def dot_sup(a: wp.array(dtype=scalar), b: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), ns: int):
+        """a . b over the support (the DoFs outside it are zero in every task row and basis vector)."""
+        s = zero
+        for k in range(ns):
+            i = sup[k]
+            s += a[i] * b[i]
+        return s
+
+    @wp.func
+    def sub_sup(y: wp.array(dtype=scalar), cf: scalar, x: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), ns: int):
+        """y -= cf x over the support."""
+        for k in range(ns):
+            i = sup[k]
+            y[i] = y[i] - cf * x[i]
+
+    @wp.func
+    def add_path(mdl: ModelArrays, t: int, c: CWork, leaf: int):
+        """Add DoF ``leaf`` and its ancestors to the support (paths are added whole, so the walk
+        stops at the first DoF already in)."""
+        j = int(leaf)
+        while j >= 0:
+            if c.insup[t, j] != 0:
+                break
+            c.insup[t, j] = 1
+            c.sup[t, c.nsup[t]] = j
+            c.nsup[t] = c.nsup[t] + 1
+            j = mdl.parent[j]
 
     @wp.func
     def jacobi_eig(G: wp.array2d(dtype=scalar), V: wp.array2d(dtype=scalar), r: int, max_sweeps: int):
@@ -157,7 +189,9 @@ def _build(scalar):  # noqa: C901
         for i in range(mdl.n):
             c.z[t, i] = zero
             c.zq[t, i] = zero
+            c.insup[t, i] = 0
         c.nb[t] = 0
+        c.nsup[t] = 0
         c.dx2[t] = zero
 
     @wp.func
@@ -205,21 +239,22 @@ def _build(scalar):  # noqa: C901
         Jr = c.Jr[t]
         U = c.U[t]
         rn = c.rn[t]
+        sup = c.sup[t]
+        ns = c.nsup[t]
         ref = zero
         for a in range(r):
-            ref = wp.max(ref, dot_rows(Jr[a], Jr[a], n))
+            ref = wp.max(ref, dot_sup(Jr[a], Jr[a], sup, ns))
         nb0 = c.nb[t]
         if nb0 >= n:  # the higher levels already took every direction: nothing is left for this one
             r = 0
         for b in range(nb0):
             Ub = U[b]
             for a in range(r):
-                cf = dot_rows(Jr[a], Ub, n)
+                cf = dot_sup(Jr[a], Ub, sup, ns)
                 if cf != zero:
-                    for i in range(n):
-                        Jr[a, i] = Jr[a, i] - cf * Ub[i]
+                    sub_sup(Jr[a], cf, Ub, sup, ns)
         for a in range(r):
-            rn[a] = dot_rows(Jr[a], Jr[a], n)
+            rn[a] = dot_sup(Jr[a], Jr[a], sup, ns)
         cut = wp.max(tasks.sr_eps * ref, tiny)
         Rc = c.Rc[t]
         k = int(0)
@@ -231,21 +266,20 @@ def _build(scalar):  # noqa: C901
                     best = rn[a]
                     p = a
             if p >= 0 and nb0 + k < n:
-                sq = wp.sqrt(dot_rows(Jr[p], Jr[p], n))  # exact norm of the pivot (rn is downdated)
+                sq = wp.sqrt(dot_sup(Jr[p], Jr[p], sup, ns))  # exact norm of the pivot (rn is downdated)
                 Un = U[nb0 + k]
-                for i in range(n):
+                for i in range(n):  # every entry: outside the support the row is zero
                     Un[i] = Jr[p, i] / sq
                 for a in range(r):
                     if a == p:
                         Rc[k, a] = sq
                         rn[a] = zero
-                        for i in range(n):
-                            Jr[a, i] = zero
+                        for kk in range(ns):
+                            Jr[a, sup[kk]] = zero
                     elif rn[a] > zero:
-                        cf = dot_rows(Jr[a], Un, n)
+                        cf = dot_sup(Jr[a], Un, sup, ns)
                         Rc[k, a] = cf
-                        for i in range(n):
-                            Jr[a, i] = Jr[a, i] - cf * Un[i]
+                        sub_sup(Jr[a], cf, Un, sup, ns)
                         rn[a] = rn[a] - cf * cf
                     else:
                         Rc[k, a] = zero
@@ -284,9 +318,8 @@ def _build(scalar):  # noqa: C901
             zq = c.zq[t]
             for i in range(k):
                 Ui = U[nb0 + i]
-                for j in range(n):
-                    z[j] = z[j] + ya[i] * Ui[j]
-                    zq[j] = zq[j] + yp[i] * Ui[j]
+                sub_sup(z, -ya[i], Ui, sup, ns)
+                sub_sup(zq, -yp[i], Ui, sup, ns)
             c.lev_start[t, nb0 + k] = nb0 + k
             for i in range(k):
                 c.lev_start[t, nb0 + i] = nb0
@@ -341,7 +374,8 @@ def _build(scalar):  # noqa: C901
                     Jr[r, k] = zero
                 Jr[r, i] = one
                 D.whiten_row1(mdl, Lt, i, Jr, r)
-                c.eacc[t, r] = tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i] - dot_rows(Jr[r], c.z[t], n)
+                add_path(mdl, t, c, i)
+                c.eacc[t, r] = tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i] - dot_sup(Jr[r], c.z[t], c.sup[t], c.nsup[t])
                 c.epos[t, r] = zero
                 r += 1
         if r > 0:
@@ -399,9 +433,7 @@ def _build(scalar):  # noqa: C901
         D.whiten(mdl, Lt, p, pw)
         for b in range(nb):
             Ub = c.U[t, b]
-            cf = dot_rows(Ub, pw, n)
-            for i in range(n):
-                pw[i] = pw[i] - cf * Ub[i]
+            sub_sup(pw, dot_sup(Ub, pw, c.sup[t], c.nsup[t]), Ub, c.sup[t], c.nsup[t])
         for i in range(n):
             c.z[t, i] = c.z[t, i] + pw[i]
 

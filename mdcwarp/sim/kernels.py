@@ -130,13 +130,14 @@ def _build(scalar):  # noqa: C901
                     if ok:
                         D.marker_jacobian(mdl, t, m, x, w, Jr, r)
                         D.whiten_rows3(mdl, Lt, mdl.marker_link[m], Jr, r)
+                        C.add_path(mdl, t, c, mdl.marker_link[m])
                         acc = C.servo(x, xd, xg, vg, ag, kp, kv, tasks.vmax)
                         e = xg - x
                         e2 += wp.dot(e, e)
                         ne += 1
                         for k in range(3):
-                            c.eacc[t, r + k] = acc[k] - xdd[k] - C.dot_rows(Jr[r + k], c.z[t], n)
-                            c.epos[t, r + k] = e[k] - C.dot_rows(Jr[r + k], c.zq[t], n)
+                            c.eacc[t, r + k] = acc[k] - xdd[k] - C.dot_sup(Jr[r + k], c.z[t], c.sup[t], c.nsup[t])
+                            c.epos[t, r + k] = e[k] - C.dot_sup(Jr[r + k], c.zq[t], c.sup[t], c.nsup[t])
                         r += 3
             cond, added = C.resolve_level(mdl, t, r, c, tasks, int(slot >= 0))
             if slot >= 0 and lev < rec.level_err.shape[2]:

@@ -249,6 +249,9 @@ class Reconstruction:
         joint_posture = c.posture_metric == "joint"
         cw.Vq = alloc((T, n, n) if joint_posture else (T, 1, 1), s, dev)
         cw.nv = wp.full(T, -1, dtype=wp.int32, device=dev)
+        cw.sup = alloc((T, n), wp.int32, dev)
+        cw.insup = alloc((T, n), wp.int32, dev)
+        cw.nsup = wp.zeros(T, dtype=wp.int32, device=dev)
         cw.dx2 = alloc((T,), s, dev)
         self.cwork = cw
 
