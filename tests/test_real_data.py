@@ -45,8 +45,17 @@ def test_cmu_85_02_whole_trial(shared_data):
 
 def test_hamner_running_whole_trial(shared_data):
     """Hamner subject 02 running (60 Hz, 40 Delaware markers), scaled from the static trial;
-    measured 7.4 mm RMS, 37 mm max (OpenSim 4.6 IK on the registered model: 23 mm)."""
+    measured 9.4 mm RMS, 37 mm max (OpenSim 4.6 IK on the registered model: 23 mm). The arms
+    stay on the anatomical branch: shoulders and elbows within their limits (+5 degrees)."""
     assert (shared_data / "opensim" / "Hamner" / "subject02_running.trc").exists()
     data, res = _run(["device=cpu", "plots=false", "data=hamner_running", "model.markerset=delaware",
                       "markers=delaware_flat", "solver.cutoff_hz=8", "solver.dt=0.004", "gains.kp=6400", "gains.kv=160"])
-    _check_whole(data, res, rms_mm=10.0, max_mm=50.0)
+    _check_whole(data, res, rms_mm=12.0, max_mm=50.0)
+    from mdcwarp.model import build_human
+
+    m = build_human()
+    slack = np.radians(5.0)
+    for i, name in enumerate(m.dof_names):
+        if name.startswith(("shoulder_", "elbow_")):
+            q = res.q[0, :, i]
+            assert np.all((q > m.q_lower[i] - slack) & (q < m.q_upper[i] + slack)), (name, np.degrees([q.min(), q.max()]))

@@ -1,6 +1,6 @@
 # The 40 running markers of the Delaware set at one priority level (L.Bicep is empty in
 # subject02_running.trc). On Hamner's running trial this beats the 7-level hierarchy of
-# delaware.yaml (7.4 vs 17.8 mm RMS): there the strict priorities leave the feet only the
+# delaware.yaml (9.4 vs 18 mm RMS): there the strict priorities leave the feet only the
 # directions the pelvis, trunk, thigh and shank levels did not take.
 levels:
   - [R.ASIS, L.ASIS, V.Sacral, Sternum, R.Acromium, L.Acromium, R.Temple, L.Temple, Top.Head,

@@ -28,8 +28,8 @@ class TaskSpec:
     levels: Sequence[Sequence[str]] = PAPER_LEVELS
     kp: float | Sequence[float] = 400.0
     kv: float | Sequence[float] = 40.0
-    posture_kp: float = 25.0
-    posture_kv: float = 10.0
+    posture_kp: float = 400.0
+    posture_kv: float = 40.0
 
     def gains(self) -> tuple[np.ndarray, np.ndarray]:
         L = len(self.levels)

@@ -33,8 +33,8 @@ class MarkersConf:
 class GainsConf:
     kp: Any = 400.0  # [1/s^2] one value or one per level
     kv: Any = 40.0  # [1/s]
-    posture_kp: float = 25.0
-    posture_kv: float = 10.0
+    posture_kp: float = 400.0
+    posture_kv: float = 40.0
 
 
 @dataclass

@@ -16,8 +16,15 @@ __all__ = ["least_squares_posture"]
 
 
 def least_squares_posture(dyn: Dynamics, targets: np.ndarray, weights: np.ndarray, q0: np.ndarray,
-                          iters: int = 60, damping: float = 1e-3, prior: float = 1e-3, tol: float = 1e-9):
-    """Postures minimising sum_m w_m |x_m(q) - target_m|^2 + prior |q - q0|^2 for every trial.
+                          iters: int = 60, damping: float = 1e-3, prior: float = 1e-3, tol: float = 1e-9,
+                          limits: bool = True):
+    """Postures minimising sum_m w_m |x_m(q) - target_m|^2 + prior |q - q0|^2 for every trial,
+    inside the joint limits unless ``limits`` is False.
+
+    With limits, each trial is solved by scipy's bounded trust-region least squares ('trf'),
+    with the marker Jacobians of the Warp kernels; without, by a batched Levenberg-Marquardt.
+    Unbounded fits can land on a mirrored arm (upper arm turned 170 degrees, elbow bent
+    backwards) that places the markers about as well; the simulation would then start there.
 
     Args:
         dyn: a float64 :class:`Dynamics` with T trials over the model's M markers.
@@ -29,14 +36,55 @@ def least_squares_posture(dyn: Dynamics, targets: np.ndarray, weights: np.ndarra
         q: (T, n) and rms: (T,) [m] weighted RMS marker residual.
     """
     T, M = weights.shape
-    q = np.array(q0, dtype=np.float64)
     w3 = np.repeat(weights, 3, axis=1)  # (T, 3M)
     tgt = np.nan_to_num(targets.reshape(T, 3 * M))
+    q = np.array(q0, dtype=np.float64)
+    if limits:
+        q = _bounded(dyn, tgt, w3, q, iters, prior)
+    else:
+        q = _levenberg_marquardt(dyn, tgt, w3, q, iters, damping, prior, tol)
+    r = dyn.marker_positions(q).reshape(T, 3 * M) - tgt
+    rms = np.sqrt((w3 * r * r).sum(1) / np.maximum(w3.sum(1), 1e-12))
+    return q, rms
+
+
+def _bounded(dyn, tgt, w3, q0, iters, prior):
+    from scipy.optimize import least_squares  # noqa: PLC0415 (start-up only)
+
+    model = dyn.models[0]
+    lo, hi = model.q_lower, model.q_upper
+    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
+    q = np.clip(q0, lo + 1e-6 * span, hi - 1e-6 * span)
+    sp = np.sqrt(prior)
+    for t in range(q.shape[0]):
+        sw = np.sqrt(w3[t])
+        rows = sw > 0
+        if not rows.any():
+            continue
+        base = q.copy()
+
+        def fun(x, t=t):
+            base[t] = x
+            r = dyn.marker_positions(base)[t].reshape(-1) - tgt[t]
+            return np.concatenate([(sw * r)[rows], sp * (x - q0[t])])
+
+        def jac(x, t=t):
+            base[t] = x
+            J = dyn.marker_jacobians(base)[3][t]
+            return np.vstack([(sw[:, None] * J)[rows], sp * np.eye(x.size)])
+
+        q[t] = least_squares(fun, q[t], jac=jac, bounds=(lo, hi), method="trf", max_nfev=4 * iters).x
+    return q
+
+
+def _levenberg_marquardt(dyn, tgt, w3, q, iters, damping, prior, tol):
+    T = q.shape[0]
+    q0 = q.copy()
     lam = np.full(T, damping)
     eye = np.eye(q.shape[1])
 
     def cost(qq):
-        x = dyn.marker_positions(qq).reshape(T, 3 * M)
+        x = dyn.marker_positions(qq).reshape(tgt.shape)
         r = np.where(w3 > 0, x - tgt, 0.0)
         return r, (w3 * r * r).sum(1) + prior * ((qq - q0) ** 2).sum(1)
 
@@ -56,8 +104,7 @@ def least_squares_posture(dyn: Dynamics, targets: np.ndarray, weights: np.ndarra
         lam[~better] *= 10.0
         if np.all(np.abs(step).max(1) < tol):
             break
-    rms = np.sqrt((w3 * r * r).sum(1) / np.maximum(w3.sum(1), 1e-12))
-    return q, rms
+    return q
 
 
 def rigid_yaw_start(dyn: Dynamics, targets: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -6,7 +6,7 @@ runs all trials in parallel: one kernel launch advances every trial by a whole c
 frames (trials are independent, so no per-step synchronisation and no per-step Python work).
 Recorded frames come back chunk by chunk (memory on the device is bounded by the chunk size).
 
-Start-up (documented choice): a one-off least-squares posture on the first frame (all markers
+Start-up (documented choice): a one-off least-squares posture, inside the joint limits, on the first frame (all markers
 present, see :mod:`mdcwarp.sim.initial`) starts the model, then a settle phase
 (``SimSettings.settle`` seconds, goals held at the first frame with zero velocity) lets the
 controller take over before t = 0. After that the motion comes from direct marker control alone.
