@@ -9,6 +9,7 @@ Time: step k of a trial is at tau = (k - settle_steps) * dt [s]; during the sett
 capture is recorded at the start of step settle_steps + f * spf (spf steps per capture period).
 """
 
+import os
 from types import SimpleNamespace
 
 import warp as wp
@@ -187,7 +188,11 @@ def _build(scalar):  # noqa: C901
                     C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
                 C.finish(mdl, t, w, c, torque)
 
-    @wp.kernel(enable_backward=False, module="unique")
+    # MDCWARP_FAST_MATH=1 (read when the kernels are first built) compiles the step with CUDA fast
+    # math (approximate division and square root); for throughput experiments, off by default.
+    fast = {"fast_math": True} if os.environ.get("MDCWARP_FAST_MATH") == "1" else None
+
+    @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def step_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
                     prm: Params, nsteps: int):
         """Advance every trial by up to nsteps control steps (stops at its data's last frame)."""
