@@ -2,7 +2,9 @@
 
 import numpy as np
 import pytest
+import yaml
 
+from conftest import ROOT
 from mdcwarp.control import ControllerSettings, TaskSpec
 from mdcwarp.data import MarkerData, tai_chi
 from mdcwarp.dynamics import Dynamics
@@ -37,20 +39,26 @@ def _task_terms(model, q, qd, markers):
     return J[0], xdd[0].ravel()
 
 
-@pytest.mark.parametrize("metric", ["joint", "mass"])
-def test_matches_dense_reference(setup, metric):
+FULL41 = yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]
+
+
+@pytest.mark.parametrize("metric,hierarchy", [("joint", "three"), ("mass", "three"), ("joint", "full41")])
+def test_matches_dense_reference(setup, metric, hierarchy):
     """kp = kv = 0 and goals held (t < 0): xdd* = 0, so e_k = -Jdot_k qd; posture qdd_p = -qd
-    projected in either null-space metric."""
+    projected in either null-space metric. The 41-marker hierarchy has overdetermined levels
+    (least squares) and levels that take every remaining coordinate of their support (the
+    kernel then zeroes those coordinates instead of projecting)."""
     model, data, q, qd = setup
-    qdd, tau = _evaluate(model, data, [[L1, L2, L3]], q, qd, posture_metric=metric)
+    levels_m = [L1, L2, L3] if hierarchy == "three" else FULL41
+    qdd, tau = _evaluate(model, data, [levels_m], q, qd, posture_metric=metric)
     dyn = Dynamics(model, trials=1, dtype="float64", device="cpu")
     A = dyn.crba(q)[0]
     b = dyn.bias_forces(q, qd)[0]
     levels = []
-    for L in (L1, L2, L3):
+    for L in levels_m:
         J, jdqd = _task_terms(model, q, qd, L)
         levels.append((J, -jdqd))
-    ref, _ = prioritized_qdd(A, levels, -qd[0], metric=metric)
+    ref, _ = prioritized_qdd(A, levels, -qd[0], rcond=1e-9, metric=metric)
     assert np.abs(qdd[0] - ref).max() < 1e-8 * np.abs(ref).max()
     assert np.abs(tau[0] - (A @ ref + b)).max() < 1e-8 * np.abs(tau[0]).max()
 

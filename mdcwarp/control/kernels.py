@@ -99,6 +99,7 @@ def _build(scalar):  # noqa: C901
         sup: wp.array2d(dtype=wp.int32)  # (T, n) DoFs that move some controlled marker this step (support)
         insup: wp.array2d(dtype=wp.int32)  # (T, n) 1 where a DoF is in the support
         nsup: wp.array(dtype=wp.int32)  # (T,) support size
+        nsat: wp.array(dtype=wp.int32)  # (T,) the first nsat support DoFs are saturated: U[:nsat] spans them exactly
         nb: wp.array(dtype=wp.int32)  # (T,) basis size (rank taken by the tasks)
         dx2: wp.array(dtype=scalar)  # (T,) ||Dx_x||^2 [m^2]
 
@@ -110,18 +111,20 @@ def _build(scalar):  # noqa: C901
         return s
 
     @wp.func
-    def dot_sup(a: wp.array(dtype=scalar), b: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), ns: int):
-        """a . b over the support (the DoFs outside it are zero in every task row and basis vector)."""
+    def dot_sup(a: wp.array(dtype=scalar), b: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), k0: int, ns: int):
+        """a . b over support entries k0..ns-1 (the DoFs outside the support are zero in every task
+        row and basis vector; the first k0 entries may be skipped where one side is zero there)."""
         s = zero
-        for k in range(ns):
+        for k in range(k0, ns):
             i = sup[k]
             s += a[i] * b[i]
         return s
 
     @wp.func
-    def sub_sup(y: wp.array(dtype=scalar), cf: scalar, x: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), ns: int):
-        """y -= cf x over the support."""
-        for k in range(ns):
+    def sub_sup(y: wp.array(dtype=scalar), cf: scalar, x: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), k0: int,
+                ns: int):
+        """y -= cf x over support entries k0..ns-1."""
+        for k in range(k0, ns):
             i = sup[k]
             y[i] = y[i] - cf * x[i]
 
@@ -192,6 +195,7 @@ def _build(scalar):  # noqa: C901
             c.insup[t, i] = 0
         c.nb[t] = 0
         c.nsup[t] = 0
+        c.nsat[t] = 0
         c.dx2[t] = zero
 
     @wp.func
@@ -241,20 +245,26 @@ def _build(scalar):  # noqa: C901
         rn = c.rn[t]
         sup = c.sup[t]
         ns = c.nsup[t]
+        k0 = c.nsat[t]
         ref = zero
         for a in range(r):
-            ref = wp.max(ref, dot_sup(Jr[a], Jr[a], sup, ns))
+            ref = wp.max(ref, dot_sup(Jr[a], Jr[a], sup, 0, ns))
         nb0 = c.nb[t]
         if nb0 >= n:  # the higher levels already took every direction: nothing is left for this one
             r = 0
-        for b in range(nb0):
+        # saturated DoFs: U[:k0] is an orthonormal basis of their coordinate subspace, so
+        # projecting off it is zeroing those entries (no dot products)
+        for a in range(r):
+            for kk in range(k0):
+                Jr[a, sup[kk]] = zero
+        for b in range(k0, nb0):
             Ub = U[b]
             for a in range(r):
-                cf = dot_sup(Jr[a], Ub, sup, ns)
+                cf = dot_sup(Jr[a], Ub, sup, k0, ns)
                 if cf != zero:
-                    sub_sup(Jr[a], cf, Ub, sup, ns)
+                    sub_sup(Jr[a], cf, Ub, sup, k0, ns)
         for a in range(r):
-            rn[a] = dot_sup(Jr[a], Jr[a], sup, ns)
+            rn[a] = dot_sup(Jr[a], Jr[a], sup, k0, ns)
         cut = wp.max(tasks.sr_eps * ref, tiny)
         Rc = c.Rc[t]
         k = int(0)
@@ -266,7 +276,7 @@ def _build(scalar):  # noqa: C901
                     best = rn[a]
                     p = a
             if p >= 0 and nb0 + k < n:
-                sq = wp.sqrt(dot_sup(Jr[p], Jr[p], sup, ns))  # exact norm of the pivot (rn is downdated)
+                sq = wp.sqrt(dot_sup(Jr[p], Jr[p], sup, k0, ns))  # exact norm of the pivot (rn is downdated)
                 Un = U[nb0 + k]
                 for i in range(n):  # every entry: outside the support the row is zero
                     Un[i] = Jr[p, i] / sq
@@ -274,12 +284,12 @@ def _build(scalar):  # noqa: C901
                     if a == p:
                         Rc[k, a] = sq
                         rn[a] = zero
-                        for kk in range(ns):
+                        for kk in range(k0, ns):
                             Jr[a, sup[kk]] = zero
                     elif rn[a] > zero:
-                        cf = dot_sup(Jr[a], Un, sup, ns)
+                        cf = dot_sup(Jr[a], Un, sup, k0, ns)
                         Rc[k, a] = cf
-                        sub_sup(Jr[a], cf, Un, sup, ns)
+                        sub_sup(Jr[a], cf, Un, sup, k0, ns)
                         rn[a] = rn[a] - cf * cf
                     else:
                         Rc[k, a] = zero
@@ -318,8 +328,8 @@ def _build(scalar):  # noqa: C901
             zq = c.zq[t]
             for i in range(k):
                 Ui = U[nb0 + i]
-                sub_sup(z, -ya[i], Ui, sup, ns)
-                sub_sup(zq, -yp[i], Ui, sup, ns)
+                sub_sup(z, -ya[i], Ui, sup, k0, ns)
+                sub_sup(zq, -yp[i], Ui, sup, k0, ns)
             c.lev_start[t, nb0 + k] = nb0 + k
             for i in range(k):
                 c.lev_start[t, nb0 + i] = nb0
@@ -344,6 +354,8 @@ def _build(scalar):  # noqa: C901
                     smin = wp.min(smin, E[i, i])
                 cond = smax / wp.max(smin, smax * scalar(1e-16))
         c.nb[t] = nb0 + k
+        if nb0 + k == ns:  # the tasks so far span every support coordinate
+            c.nsat[t] = ns
         ep2 = zero
         for a in range(r_all):
             ep2 += c.epos[t, a] * c.epos[t, a]
@@ -375,7 +387,7 @@ def _build(scalar):  # noqa: C901
                 Jr[r, i] = one
                 D.whiten_row1(mdl, Lt, i, Jr, r)
                 add_path(mdl, t, c, i)
-                c.eacc[t, r] = tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i] - dot_sup(Jr[r], c.z[t], c.sup[t], c.nsup[t])
+                c.eacc[t, r] = tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i] - dot_sup(Jr[r], c.z[t], c.sup[t], 0, c.nsup[t])
                 c.epos[t, r] = zero
                 r += 1
         if r > 0:
@@ -403,6 +415,8 @@ def _build(scalar):  # noqa: C901
         pw = c.tmp2[t]
         nb = c.nb[t]
         Lt = w.L[t]
+        if c.nsat[t] >= n:  # the tasks take every direction: no null space is left
+            return
         for i in range(n):
             p[i] = tasks.post_mask[i] * kp * (qn[i] - q[t, i]) - kv * qd[t, i]
         if tasks.post_metric != 0:
@@ -431,9 +445,13 @@ def _build(scalar):  # noqa: C901
                 for i in range(n):
                     p[i] = p[i] - cf * V[a, i]
         D.whiten(mdl, Lt, p, pw)
-        for b in range(nb):
+        sup = c.sup[t]
+        k0 = c.nsat[t]
+        for kk in range(k0):  # saturated coordinates: U[:k0] spans them exactly
+            pw[sup[kk]] = zero
+        for b in range(k0, nb):
             Ub = c.U[t, b]
-            sub_sup(pw, dot_sup(Ub, pw, c.sup[t], c.nsup[t]), Ub, c.sup[t], c.nsup[t])
+            sub_sup(pw, dot_sup(Ub, pw, sup, k0, c.nsup[t]), Ub, sup, k0, c.nsup[t])
         for i in range(n):
             c.z[t, i] = c.z[t, i] + pw[i]
 

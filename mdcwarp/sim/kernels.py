@@ -137,8 +137,8 @@ def _build(scalar):  # noqa: C901
                         e2 += wp.dot(e, e)
                         ne += 1
                         for k in range(3):
-                            c.eacc[t, r + k] = acc[k] - xdd[k] - C.dot_sup(Jr[r + k], c.z[t], c.sup[t], c.nsup[t])
-                            c.epos[t, r + k] = e[k] - C.dot_sup(Jr[r + k], c.zq[t], c.sup[t], c.nsup[t])
+                            c.eacc[t, r + k] = acc[k] - xdd[k] - C.dot_sup(Jr[r + k], c.z[t], c.sup[t], 0, c.nsup[t])
+                            c.epos[t, r + k] = e[k] - C.dot_sup(Jr[r + k], c.zq[t], c.sup[t], 0, c.nsup[t])
                         r += 3
             cond, added = C.resolve_level(mdl, t, r, c, tasks, int(slot >= 0))
             if slot >= 0 and lev < rec.level_err.shape[2]:

@@ -252,6 +252,7 @@ class Reconstruction:
         cw.sup = alloc((T, n), wp.int32, dev)
         cw.insup = alloc((T, n), wp.int32, dev)
         cw.nsup = wp.zeros(T, dtype=wp.int32, device=dev)
+        cw.nsat = wp.zeros(T, dtype=wp.int32, device=dev)
         cw.dx2 = alloc((T,), s, dev)
         self.cwork = cw
 
