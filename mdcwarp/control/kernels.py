@@ -25,6 +25,14 @@ The same pass propagates the marker position errors through the hierarchy, which
 joint-error estimate of eq. 14-17, dq = Jbar_x Dx_x (Jbar_x the stacked dynamically consistent
 inverse, Dx_x the errors not explained by higher levels), and the bound ||Jbar_x||_F ||Dx_x||
 (Frobenius norm: an upper bound of the operator norm).
+
+Sparsity. A whitened row is non-zero only on the ancestor path of its marker's link, so every
+row, basis vector and z lives on the *support* (the union of those paths, ancestor-closed, kept
+as an index list): the loops run over it only. When the basis taken so far spans every support
+coordinate (rank = support size, e.g. a trunk level that determines root and lumbar), those
+coordinates are *saturated*: projecting a lower row off that part of the basis is zeroing the
+row there, so the lower levels skip the dot products (with 41 markers every level saturates and
+the hierarchy decouples into its branches).
 """
 
 from types import SimpleNamespace
