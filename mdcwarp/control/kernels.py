@@ -427,7 +427,10 @@ def _build(scalar):  # noqa: C901
             return
         for i in range(n):
             p[i] = tasks.post_mask[i] * kp * (qn[i] - q[t, i]) - kv * qd[t, i]
+        sup = c.sup[t]
+        ns = c.nsup[t]
         if tasks.post_metric != 0:
+            # L^T D^1/2 keeps the support (it is ancestor-closed), so V lives there too
             V = c.Vq[t]
             if refresh != 0 or c.nv[t] < 0:
                 kept = int(0)
@@ -436,30 +439,25 @@ def _build(scalar):  # noqa: C901
                     for i in range(n):
                         Vb[i] = zero
                     D.whitened_force(mdl, Lt, c.U[t, b], Vb)  # joint-space direction of a task row
-                    nrm0 = dot_rows(Vb, Vb, n)
+                    nrm0 = dot_sup(Vb, Vb, sup, 0, ns)
                     for a in range(kept):
-                        cf = dot_rows(V[a], Vb, n)
-                        for i in range(n):
-                            Vb[i] = Vb[i] - cf * V[a, i]
-                    nrm = dot_rows(Vb, Vb, n)
+                        sub_sup(Vb, dot_sup(V[a], Vb, sup, 0, ns), V[a], sup, 0, ns)
+                    nrm = dot_sup(Vb, Vb, sup, 0, ns)
                     if nrm > tasks.sr_eps * nrm0 and nrm > tiny:
                         sc = one / wp.sqrt(nrm)
-                        for i in range(n):
-                            Vb[i] = Vb[i] * sc
+                        for kk in range(ns):
+                            Vb[sup[kk]] = Vb[sup[kk]] * sc
                         kept += 1
                 c.nv[t] = kept
             for a in range(c.nv[t]):
-                cf = dot_rows(V[a], p, n)
-                for i in range(n):
-                    p[i] = p[i] - cf * V[a, i]
+                sub_sup(p, dot_sup(V[a], p, sup, 0, ns), V[a], sup, 0, ns)
         D.whiten(mdl, Lt, p, pw)
-        sup = c.sup[t]
         k0 = c.nsat[t]
         for kk in range(k0):  # saturated coordinates: U[:k0] spans them exactly
             pw[sup[kk]] = zero
         for b in range(k0, nb):
             Ub = c.U[t, b]
-            sub_sup(pw, dot_sup(Ub, pw, sup, k0, c.nsup[t]), Ub, sup, k0, c.nsup[t])
+            sub_sup(pw, dot_sup(Ub, pw, sup, k0, ns), Ub, sup, k0, ns)
         for i in range(n):
             c.z[t, i] = c.z[t, i] + pw[i]
 

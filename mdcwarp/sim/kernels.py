@@ -188,11 +188,13 @@ def _build(scalar):  # noqa: C901
                     C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
                 C.finish(mdl, t, w, c, torque)
 
-    # MDCWARP_FAST_MATH=1 (read when the kernels are first built) compiles the step with CUDA fast
-    # math (approximate division and square root); for throughput experiments, off by default.
+    # Read when the kernels are first built (throughput experiments): MDCWARP_FAST_MATH=1 compiles
+    # the step with CUDA fast math; MDCWARP_MAX_REGISTERS=N caps its registers per thread (the
+    # uncapped step takes 224 on sm_90, which leaves room for one 256-thread block per SM).
     fast = {"fast_math": True} if os.environ.get("MDCWARP_FAST_MATH") == "1" else None
+    max_reg = int(os.environ.get("MDCWARP_MAX_REGISTERS", "0")) or None
 
-    @wp.kernel(enable_backward=False, module="unique", module_options=fast)
+    @wp.kernel(enable_backward=False, module="unique", module_options=fast, cuda_max_registers=max_reg)
     def step_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
                     prm: Params, nsteps: int):
         """Advance every trial by up to nsteps control steps (stops at its data's last frame)."""
