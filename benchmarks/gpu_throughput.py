@@ -3,7 +3,7 @@ side by side with mujoco_warp's smooth-dynamics chain and step (same process, sa
 
 Prints JSON lines (one per configuration) and a table. Usage:
     python benchmarks/gpu_throughput.py [--device cuda:0] [--trials 1024 8192 32768 131072]
-        [--repeats 5] [--no-mujoco-warp] [--frames 4] [--stages]
+        [--repeats 5] [--no-mujoco-warp] [--frames 4] [--stages] [--split]
 
 ``--stages`` adds rows ``dmc_stage`` 1/2/3: the step cut after the dynamics terms, after the
 marker levels, after posture and torque (the rest is forward dynamics, integration, recording).
@@ -61,7 +61,7 @@ def timed(fn, repeats, device):
 STAGES = {1: "dynamics terms (FK, RNEA, CRBA, LTDL)", 2: "+ marker levels", 3: "+ posture, torque"}
 
 
-def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, profile=0):
+def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, profile=0, split=False):
     """ns per trial-step of the whole step (profile 0) or of its first stages (profile 1-3: the
     same state repeated, nothing recorded or integrated; differences place the time)."""
     model = build_human()
@@ -71,15 +71,17 @@ def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, prof
     nsteps = frames * rec.spf
     graph = None
     if str(device).startswith("cuda"):
-        rec.step(nsteps, block_dim, profile)
+        rec.step(nsteps, block_dim, profile, split)
         with wp.ScopedCapture(device=rec.device) as cap:
-            rec.step(nsteps, block_dim, profile)
+            rec.step(nsteps, block_dim, profile, split)
         graph = cap.graph
-    run = (lambda: wp.capture_launch(graph)) if graph is not None else (lambda: rec.step(nsteps, block_dim, profile))
+    run = (lambda: wp.capture_launch(graph)) if graph is not None else (lambda: rec.step(nsteps, block_dim, profile, split))
     med, best = timed(run, repeats, rec.device)
     mem = struct_bytes(rec.mdl, rec.state, rec.work, rec.cwork, rec.tasks, rec.goals, rec.rec)
     st = rec.state.status.numpy()
     extra = {} if profile == 0 else dict(stage=profile, stage_name=STAGES[profile])
+    if split:
+        extra["split"] = True
     return dict(bench="dmc_step" if profile == 0 else "dmc_stage", **extra, hierarchy=name, device=rec.device, dtype="float32", trials=T, dof=model.n,
                 markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=med / (nsteps * T),
                 min_s_per_trial_step=best / (nsteps * T), trial_steps_per_s=nsteps * T / med,
@@ -158,6 +160,7 @@ def main(argv=None):
     p.add_argument("--only", default=None, help="comma list of benches to run")
     p.add_argument("--block-dim", type=int, nargs="+", default=[256], help="thread-block sizes of the step kernel")
     p.add_argument("--stages", action="store_true", help="also time the step's first stages (where the time goes)")
+    p.add_argument("--split", action="store_true", help="also time the step as four kernels per control step")
     a = p.parse_args(argv)
     init()
     dev = resolve_device(a.device)
@@ -182,6 +185,8 @@ def main(argv=None):
             if only is None or name in only:
                 for bd in a.block_dim:
                     emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, bd))
+                if a.split:
+                    emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0], split=True))
                 if a.stages:
                     for stage in STAGES:
                         emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0], stage))
@@ -195,7 +200,7 @@ def main(argv=None):
         if ref and not r["bench"].startswith("mjw"):
             rat = f"{r['median_s_per_trial_step'] / ref.get('mjw_smooth_chain', np.nan):6.2f} / " \
                   f"{r['median_s_per_trial_step'] / ref.get('mjw_step', np.nan):6.2f}"
-        label = r["bench"] + (f" {r['stage']}" if "stage" in r else "")
+        label = r["bench"] + (f" {r['stage']}" if "stage" in r else "") + (" split" if r.get("split") else "")
         print(f"{label:21s} {r.get('hierarchy', ''):9s} {r['trials']:7d} {1e9 * r['median_s_per_trial_step']:12.1f}   {rat}")
 
 

@@ -168,3 +168,19 @@ def test_realtime_one_trial(paper_run):
     """One trial runs many times faster than real time (the benchmark measures it properly)."""
     _, _, res = paper_run
     assert res.info["realtime_factor"] > 5
+
+
+def test_split_step_equals_fused_step():
+    """The step as four kernels per control step gives the same numbers as the fused launch."""
+    model = build_human()
+    data = tai_chi(duration=1.0)
+    levels = yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]
+    out = []
+    for split in (False, True):
+        rec = Reconstruction(model, data, [Trial(TaskSpec()), Trial(TaskSpec(levels=levels))], device="cpu",
+                             dtype="float64", sim=SimSettings(settle=0.0, chunk=4))
+        rec.step(3 * rec.spf, split=split)
+        out.append((rec.state.q.numpy().copy(), rec.rec.q.numpy().copy(), rec.rec.bound.numpy().copy()))
+    for a, b in zip(*out):
+        np.testing.assert_array_equal(a, b)
+    assert np.isfinite(out[0][2]).all() and np.abs(out[0][0]).max() > 0

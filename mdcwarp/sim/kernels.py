@@ -169,24 +169,74 @@ def _build(scalar):  # noqa: C901
         rec.rank[t, slot] = c.nb[t]
 
     @wp.func
+    def dynamics_terms(mdl: ModelArrays, v: int, t: int, st: State, w: Work):
+        """FK (with marker kinematics data), bias forces b + g, and A assembled into its LTDL factor."""
+        D.forward_kinematics(mdl, v, t, st.q, st.qd, w)
+        D.rnea(mdl, v, t, st.qd, st.qd, 0, 1, w, w.bias)
+        D.crba_into(mdl, v, t, w, w.L[t], 0)  # A is only needed as its factor: assemble it in place
+        D.ltdl_inplace(mdl, w.L[t])
+
+    @wp.func
+    def task_levels(mdl: ModelArrays, v: int, t: int, d: int, tau: scalar, slot: int, st: State, w: Work,
+                    c: CWork, tasks: Tasks, g: Goals, rec: Record):
+        """The joint-limit level (when on) and every marker level, in priority order."""
+        C.begin(mdl, t, c)
+        if tasks.jl_on != 0:
+            C.joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks)
+        marker_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec)
+
+    @wp.func
     def control(mdl: ModelArrays, v: int, t: int, d: int, tau: scalar, slot: int, use_posture: int, refresh: int,
                 stop: int, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
                 torque: wp.array(dtype=scalar)):
         """Dynamics terms, every level, posture: commanded qdd (c.qdd) and torque (``stop`` 1 or 2
         ends after the dynamics terms or the marker levels; timing only)."""
-        D.forward_kinematics(mdl, v, t, st.q, st.qd, w)
-        D.rnea(mdl, v, t, st.qd, st.qd, 0, 1, w, w.bias)
-        D.crba_into(mdl, v, t, w, w.L[t], 0)  # A is only needed as its factor: assemble it in place
-        D.ltdl_inplace(mdl, w.L[t])
+        dynamics_terms(mdl, v, t, st, w)
         if stop != 1:
-            C.begin(mdl, t, c)
-            if tasks.jl_on != 0:
-                C.joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks)
-            marker_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec)
+            task_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec)
             if stop != 2:
                 if use_posture != 0:
                     C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
                 C.finish(mdl, t, w, c, torque)
+
+    @wp.func
+    def clock(mdl: ModelArrays, t: int, it: int, st: State, g: Goals, rec: Record, prm: Params):
+        """Where trial t stands: (active, control time tau [s], record slot or -1, posture refresh)."""
+        d = g.data_id[t]
+        last = prm.settle_steps + (g.nframes[d] - 1) * prm.spf
+        k = st.step[t]
+        active = int(st.status[t] == 0 and k <= last)
+        tau = scalar(k - prm.settle_steps) * prm.dt
+        slot = int(-1)
+        kk = k - prm.settle_steps
+        if kk >= 0 and kk % prm.spf == 0 and prm.profile == 0:
+            slot = (kk / prm.spf) % rec.chunk
+        refresh = int(k % prm.spf == 0)
+        if prm.profile != 0:
+            refresh = int(it % prm.spf == 0)
+        return active, tau, slot, refresh
+
+    @wp.func
+    def advance(mdl: ModelArrays, t: int, st: State, w: Work, c: CWork, prm: Params, gam: wp.array(dtype=scalar)):
+        """The simulated model: forward dynamics of the commanded torque, semi-implicit Euler, and
+        the divergence check (a trial with a NaN or a runaway speed is frozen)."""
+        n = mdl.n
+        qdd = c.qdd[t]
+        for i in range(n):
+            qdd[i] = gam[i] - w.bias[t, i]
+        D.ltdl_solve(mdl, w.L[t], qdd)
+        bad = int(0)
+        for i in range(n):
+            nqd = st.qd[t, i] + prm.dt * qdd[i]
+            if not wp.isfinite(nqd) or wp.abs(nqd) > prm.qd_limit:
+                bad = 1
+        if bad != 0:
+            st.status[t] = 1  # frozen at the last finite state
+        else:
+            for i in range(n):
+                st.qd[t, i] = st.qd[t, i] + prm.dt * qdd[i]
+                st.q[t, i] = st.q[t, i] + prm.dt * st.qd[t, i]
+            st.step[t] = st.step[t] + 1
 
     # Read when the kernels are first built (throughput experiments): MDCWARP_FAST_MATH=1 compiles
     # the step with CUDA fast math; MDCWARP_MAX_REGISTERS=N caps its registers per thread (the
@@ -201,42 +251,52 @@ def _build(scalar):  # noqa: C901
         t = wp.tid()
         v = st.model_id[t]
         d = g.data_id[t]
-        n = mdl.n
-        last = prm.settle_steps + (g.nframes[d] - 1) * prm.spf
         for it in range(nsteps):
-            k = st.step[t]
-            if st.status[t] == 0 and k <= last:
-                tau = scalar(k - prm.settle_steps) * prm.dt
-                slot = int(-1)
-                kk = k - prm.settle_steps
-                if kk >= 0 and kk % prm.spf == 0 and prm.profile == 0:
-                    slot = (kk / prm.spf) % rec.chunk
-                refresh = int(k % prm.spf == 0)
-                if prm.profile != 0:
-                    refresh = int(it % prm.spf == 0)
+            active, tau, slot, refresh = clock(mdl, t, it, st, g, rec, prm)
+            if active != 0:
                 gam = c.tmp[t]
                 control(mdl, v, t, d, tau, slot, 1, refresh, prm.profile, st, w, c, tasks, g, rec, gam)
                 if slot >= 0:
                     record(mdl, v, t, d, tau, slot, st, w, c, g, rec, gam)
-                if prm.profile != 0:
-                    continue
-                # the simulated model: forward dynamics of the commanded torque
-                qdd = c.qdd[t]
-                for i in range(n):
-                    qdd[i] = gam[i] - w.bias[t, i]
-                D.ltdl_solve(mdl, w.L[t], qdd)
-                bad = int(0)
-                for i in range(n):
-                    nqd = st.qd[t, i] + prm.dt * qdd[i]
-                    if not wp.isfinite(nqd) or wp.abs(nqd) > prm.qd_limit:
-                        bad = 1
-                if bad != 0:
-                    st.status[t] = 1  # frozen at the last finite state
-                else:
-                    for i in range(n):
-                        st.qd[t, i] = st.qd[t, i] + prm.dt * qdd[i]
-                        st.q[t, i] = st.q[t, i] + prm.dt * st.qd[t, i]
-                    st.step[t] = k + 1
+                if prm.profile == 0:
+                    advance(mdl, t, st, w, c, prm, gam)
+
+    # The same step as four kernels per control step (split=True in Reconstruction.step): each
+    # stage gets its own register allocation, so more threads fit on a GPU multiprocessor.
+    @wp.kernel(enable_backward=False, module="unique", module_options=fast)
+    def split_dynamics_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
+                              prm: Params, it: int):
+        t = wp.tid()
+        active, tau, slot, refresh = clock(mdl, t, it, st, g, rec, prm)
+        if active != 0:
+            dynamics_terms(mdl, st.model_id[t], t, st, w)
+
+    @wp.kernel(enable_backward=False, module="unique", module_options=fast)
+    def split_levels_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
+                            prm: Params, it: int):
+        t = wp.tid()
+        active, tau, slot, refresh = clock(mdl, t, it, st, g, rec, prm)
+        if active != 0 and prm.profile != 1:
+            task_levels(mdl, st.model_id[t], t, g.data_id[t], tau, slot, st, w, c, tasks, g, rec)
+
+    @wp.kernel(enable_backward=False, module="unique", module_options=fast)
+    def split_finish_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
+                            prm: Params, it: int):
+        t = wp.tid()
+        active, tau, slot, refresh = clock(mdl, t, it, st, g, rec, prm)
+        if active != 0 and (prm.profile == 0 or prm.profile == 3):
+            C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
+            C.finish(mdl, t, w, c, c.tmp[t])
+
+    @wp.kernel(enable_backward=False, module="unique", module_options=fast)
+    def split_advance_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
+                             prm: Params, it: int):
+        t = wp.tid()
+        active, tau, slot, refresh = clock(mdl, t, it, st, g, rec, prm)
+        if active != 0 and prm.profile == 0:
+            if slot >= 0:
+                record(mdl, st.model_id[t], t, g.data_id[t], tau, slot, st, w, c, g, rec, c.tmp[t])
+            advance(mdl, t, st, w, c, prm, c.tmp[t])
 
     @wp.kernel(enable_backward=False, module="unique")
     def controller_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,

@@ -444,9 +444,13 @@ class Reconstruction:
                       status=status, controlled=controlled, dof_names=list(m0.dof_names),
                       marker_names=list(m0.marker_names), trials=self.trials, q_true=q_true, info=info, **out)
 
-    def step(self, nsteps: int, block_dim: int = 256, profile: int = 0) -> None:
+    def step(self, nsteps: int, block_dim: int = 256, profile: int = 0, split: bool = False) -> None:
         """Advance every trial by ``nsteps`` control steps (one launch; recording as in :meth:`run`).
         For benchmarks and custom loops; :meth:`run` is the normal entry point.
+
+        ``split`` runs each control step as four kernels (dynamics terms, task levels, posture and
+        torque, recording and integration) instead of one launch for all ``nsteps``: the same
+        arithmetic, in more launches, each kernel with its own register allocation.
 
         ``profile`` (timing only) 1, 2 or 3 repeats the step's first stages ``nsteps`` times on the
         current state and stops after the dynamics terms (FK, RNEA, CRBA, LTDL), after the
@@ -454,10 +458,17 @@ class Reconstruction:
         if profile not in (0, 1, 2, 3):
             raise ValueError(f"profile={profile!r}: use 0 (normal step) or 1, 2, 3 (timing stages)")
         self.prm.profile = int(profile)
+        args = [self.mdl, self.state, self.work, self.cwork, self.tasks, self.goals, self.rec, self.prm]
         try:
-            wp.launch(self.ns.step_kernel, dim=self.T,
-                      inputs=[self.mdl, self.state, self.work, self.cwork, self.tasks, self.goals, self.rec, self.prm,
-                              int(nsteps)], device=self.device, block_dim=block_dim)
+            if not split:
+                wp.launch(self.ns.step_kernel, dim=self.T, inputs=args + [int(nsteps)], device=self.device,
+                          block_dim=block_dim)
+                return
+            ns = self.ns
+            for it in range(int(nsteps)):
+                for kern in (ns.split_dynamics_kernel, ns.split_levels_kernel, ns.split_finish_kernel,
+                             ns.split_advance_kernel):
+                    wp.launch(kern, dim=self.T, inputs=args + [it], device=self.device, block_dim=block_dim)
         finally:
             self.prm.profile = 0
 
