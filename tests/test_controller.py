@@ -128,13 +128,19 @@ def test_trials_of_one_batch_may_differ_in_grouping_and_order(setup):
 
 
 def test_joint_limit_task_pushes_back(setup):
+    """Joints beyond their limits (less the margin) get exactly qdd_i = jl_kp (limit - q_i) - jl_kv qd_i
+    from the top level, whatever the marker levels below ask."""
     model, data, q, qd = setup
     i = model.dof_names.index("elbow_flexion_l")
     q2 = q.copy()
     q2[0, i] = model.q_upper[i] + 0.1  # beyond the limit
-    zero_qd = np.zeros_like(qd)
-    on, _ = _evaluate(model, data, [[L2]], q2, zero_qd, joint_limits=True, jl_kp=100.0, jl_kv=0.0)
-    assert on[0, i] < -5.0  # accelerates back inside (jl_kp * (limit - margin - q))
+    on, _ = _evaluate(model, data, [[L2]], q2, qd, joint_limits=True, jl_kp=100.0, jl_kv=10.0, jl_margin=0.02)
+    lo, hi = model.q_lower + 0.02, model.q_upper - 0.02
+    active = np.flatnonzero((q2[0] < lo) | (q2[0] > hi))
+    assert i in active
+    expect = 100.0 * (np.clip(q2[0], lo, hi) - q2[0]) - 10.0 * qd[0]
+    assert np.abs(on[0, active] - expect[active]).max() < 1e-8 * np.abs(expect[active]).max()
+    assert on[0, i] < -5.0  # back inside
 
 
 def test_single_task_tracks_smooth_trajectory():
