@@ -23,7 +23,7 @@ from ..dynamics import kernels as DK
 from ..dynamics.batch import Dynamics, alloc, alloc_work, check_same_topology, upload_models
 from ..model.human import Model
 from . import ik_kernels as IK
-from .initial import rigid_yaw_start
+from .initial import least_squares_posture, rigid_yaw_start
 from .reconstruct import Result, Trial
 
 __all__ = ["IKSettings", "InverseKinematics"]
@@ -104,7 +104,9 @@ class InverseKinematics:
                        device=self.device)
         tgt = self.targets_np[[tr.data for tr in self.trials], 0]
         w = self.weights_np * self.valid_np[[tr.data for tr in self.trials], 0]
-        return rigid_yaw_start(dyn, tgt, w)
+        # the same start as direct marker control: bounded least squares on the first frame
+        q, _ = least_squares_posture(dyn, tgt, w, rigid_yaw_start(dyn, tgt, w))
+        return q
 
     def run(self, progress: bool = True) -> Result:
         T, n, M, F = self.T, self.n, self.M, self.F
