@@ -59,3 +59,10 @@ def test_hamner_running_whole_trial(shared_data):
         if name.startswith(("shoulder_", "elbow_")):
             q = res.q[0, :, i]
             assert np.all((q > m.q_lower[i] - slack) & (q < m.q_upper[i] + slack)), (name, np.degrees([q.min(), q.max()]))
+
+
+def test_hamner_running_ik_baseline(shared_data):
+    """The per-frame IK baseline on the same scaled model and start: measured 12.7 mm RMS."""
+    data, res = _run(["device=cpu", "plots=false", "data=hamner_running", "model.markerset=delaware",
+                      "markers=delaware_flat", "solver=ik", "solver.cutoff_hz=8"])
+    _check_whole(data, res, rms_mm=16.0, max_mm=120.0)
