@@ -35,7 +35,7 @@ def _check_whole(data, res, rms_mm, max_mm):
 
 def test_cmu_85_02_whole_trial(shared_data):
     """CMU 85_02 (120 Hz, 41 markers, 6.7 s of fast dance with a jump): the whole trial, all
-    markers in one level; measured 23.8 mm RMS, 131 mm max (the 7-level hierarchy diverges)."""
+    markers in one level; measured 24.0 mm RMS, 124 mm max (the 7-level hierarchy diverges)."""
     assert (shared_data / "cmu" / "85_02.c3d").exists()
     data, res = _run(["device=cpu", "plots=false", "data=cmu_85_02", "model.markerset=cmu41",
                       "markers=full41_flat", "solver.cutoff_hz=8", "solver.dt=0.004", "gains.kp=6400", "gains.kv=80"])
