@@ -150,6 +150,18 @@ def _build(scalar):  # noqa: C901
             j = mdl.parent[j]
 
     @wp.func
+    def project_off_basis(y: wp.array(dtype=scalar), U: wp.array2d(dtype=scalar), nb: int,
+                          sup: wp.array(dtype=wp.int32), k0: int, ns: int):
+        """y -= U[:nb]^T U[:nb] y for a support vector y: the saturated coordinates (U[:k0] spans
+        them exactly) are zeroed, the rest is modified Gram-Schmidt against U[k0:nb]."""
+        for kk in range(k0):
+            y[sup[kk]] = zero
+        for b in range(k0, nb):
+            cf = dot_sup(y, U[b], sup, k0, ns)
+            if cf != zero:
+                sub_sup(y, cf, U[b], sup, k0, ns)
+
+    @wp.func
     def jacobi_eig(G: wp.array2d(dtype=scalar), V: wp.array2d(dtype=scalar), r: int, max_sweeps: int):
         """Cyclic Jacobi: on return diag(G) holds the eigenvalues of the symmetric r x r G, V the vectors."""
         for i in range(r):
@@ -260,18 +272,8 @@ def _build(scalar):  # noqa: C901
         nb0 = c.nb[t]
         if nb0 >= n:  # the higher levels already took every direction: nothing is left for this one
             r = 0
-        # saturated DoFs: U[:k0] is an orthonormal basis of their coordinate subspace, so
-        # projecting off it is zeroing those entries (no dot products)
-        for a in range(r):
-            for kk in range(k0):
-                Jr[a, sup[kk]] = zero
-        for b in range(k0, nb0):
-            Ub = U[b]
-            for a in range(r):
-                cf = dot_sup(Jr[a], Ub, sup, k0, ns)
-                if cf != zero:
-                    sub_sup(Jr[a], cf, Ub, sup, k0, ns)
-        for a in range(r):
+        for a in range(r):  # prioritized rows J~_{k|<k}: off the higher levels' basis
+            project_off_basis(Jr[a], U, nb0, sup, k0, ns)
             rn[a] = dot_sup(Jr[a], Jr[a], sup, k0, ns)
         cut = wp.max(tasks.sr_eps * ref, tiny)
         Rc = c.Rc[t]
@@ -452,12 +454,7 @@ def _build(scalar):  # noqa: C901
             for a in range(c.nv[t]):
                 sub_sup(p, dot_sup(V[a], p, sup, 0, ns), V[a], sup, 0, ns)
         D.whiten(mdl, Lt, p, pw)
-        k0 = c.nsat[t]
-        for kk in range(k0):  # saturated coordinates: U[:k0] spans them exactly
-            pw[sup[kk]] = zero
-        for b in range(k0, nb):
-            Ub = c.U[t, b]
-            sub_sup(pw, dot_sup(Ub, pw, sup, k0, ns), Ub, sup, k0, ns)
+        project_off_basis(pw, c.U[t], nb, sup, c.nsat[t], ns)
         for i in range(n):
             c.z[t, i] = c.z[t, i] + pw[i]
 

@@ -10,6 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
+from ..control.tasks import ControllerSettings, TaskSpec
+from ..sim.ik import IKSettings
+from ..sim.reconstruct import SimSettings
+
 __all__ = ["ModelConf", "MarkersConf", "GainsConf", "DataConf", "SolverConf", "SweepConf", "TrackConf",
            "register_configs"]
 
@@ -31,10 +35,12 @@ class MarkersConf:
 
 @dataclass
 class GainsConf:
-    kp: Any = 400.0  # [1/s^2] one value or one per level
-    kv: Any = 40.0  # [1/s]
-    posture_kp: float = 400.0
-    posture_kv: float = 40.0
+    """Defaults are TaskSpec's."""
+
+    kp: Any = TaskSpec.kp  # [1/s^2] one value or one per level
+    kv: Any = TaskSpec.kv  # [1/s]
+    posture_kp: float = TaskSpec.posture_kp
+    posture_kv: float = TaskSpec.posture_kv
 
 
 @dataclass
@@ -60,22 +66,24 @@ class DataConf:
 
 @dataclass
 class SolverConf:
+    """Defaults are SimSettings', ControllerSettings' and (iterations, ik_damping) IKSettings'."""
+
     name: str = "dmc"
-    dt: float = 0.001
-    settle: float = 1.0
-    chunk: int = 256
-    cutoff_hz: Optional[float] = None  # noqa: UP045
-    max_gap: float = 0.1
-    vmax: float = 1.0
-    sr_eps: float = 1e-5
-    sr_damp: float = 1e-2
-    posture_metric: str = "joint"
-    joint_limits: bool = False
-    qd_limit: float = 100.0
-    init: str = "lsq"
-    nominal: str = "initial"
-    iterations: int = 10  # IK baseline: Gauss-Newton iterations per frame
-    ik_damping: float = 1e-3
+    dt: float = SimSettings.dt
+    settle: float = SimSettings.settle
+    chunk: int = SimSettings.chunk
+    cutoff_hz: Optional[float] = SimSettings.cutoff_hz  # noqa: UP045
+    max_gap: float = SimSettings.max_gap
+    vmax: float = ControllerSettings.vmax
+    sr_eps: float = ControllerSettings.sr_eps
+    sr_damp: float = ControllerSettings.sr_damp
+    posture_metric: str = ControllerSettings.posture_metric
+    joint_limits: bool = ControllerSettings.joint_limits
+    qd_limit: float = SimSettings.qd_limit
+    init: str = SimSettings.init
+    nominal: str = SimSettings.nominal
+    iterations: int = IKSettings.iters  # IK baseline: Gauss-Newton iterations per frame
+    ik_damping: float = IKSettings.damping
 
 
 @dataclass

@@ -135,7 +135,7 @@ def make_solver(cfg: dict, models, data, trials):
     if sc.get("name", "dmc") == "ik":
         from ..sim.ik import IKSettings, InverseKinematics
 
-        ik = IKSettings(iters=int(sc.get("iterations", 10)), damping=float(sc.get("ik_damping", 1e-3)),
+        ik = IKSettings(iters=int(sc.get("iterations", IKSettings.iters)), damping=float(sc.get("ik_damping", IKSettings.damping)),
                         cutoff_hz=None if sc.get("cutoff_hz") is None else float(sc["cutoff_hz"]))
         return InverseKinematics(models, data, trials, ik, device=dev, dtype=dt)
     if sc.get("name", "dmc") != "dmc":

@@ -56,21 +56,23 @@ def _bounded(dyn, tgt, w3, q0, iters, prior):
     span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
     q = np.clip(q0, lo + 1e-6 * span, hi - 1e-6 * span)
     sp = np.sqrt(prior)
+    mid = dyn.model_id.numpy()
+    single = {}  # one-trial Dynamics per model variant: each residual evaluates one posture only
     for t in range(q.shape[0]):
         sw = np.sqrt(w3[t])
         rows = sw > 0
         if not rows.any():
             continue
-        base = q.copy()
+        if mid[t] not in single:
+            single[mid[t]] = Dynamics(dyn.models, trials=1, model_id=[mid[t]], dtype="float64", device=dyn.device)
+        one = single[mid[t]]
 
-        def fun(x, t=t):
-            base[t] = x
-            r = dyn.marker_positions(base)[t].reshape(-1) - tgt[t]
+        def fun(x, t=t, one=one, sw=sw, rows=rows):
+            r = one.marker_positions(x[None])[0].reshape(-1) - tgt[t]
             return np.concatenate([(sw * r)[rows], sp * (x - q0[t])])
 
-        def jac(x, t=t):
-            base[t] = x
-            J = dyn.marker_jacobians(base)[3][t]
+        def jac(x, one=one, sw=sw, rows=rows):
+            J = one.marker_jacobians(x[None])[3][0]
             return np.vstack([(sw[:, None] * J)[rows], sp * np.eye(x.size)])
 
         q[t] = least_squares(fun, q[t], jac=jac, bounds=(lo, hi), method="trf", max_nfev=4 * iters).x

@@ -200,7 +200,7 @@ def _build(scalar):  # noqa: C901
                 C.finish(mdl, t, w, c, torque)
 
     @wp.func
-    def clock(mdl: ModelArrays, t: int, it: int, st: State, g: Goals, rec: Record, prm: Params):
+    def clock(t: int, it: int, st: State, g: Goals, rec: Record, prm: Params):
         """Where trial t stands: (active, control time tau [s], record slot or -1, posture refresh)."""
         d = g.data_id[t]
         last = prm.settle_steps + (g.nframes[d] - 1) * prm.spf
@@ -252,7 +252,7 @@ def _build(scalar):  # noqa: C901
         v = st.model_id[t]
         d = g.data_id[t]
         for it in range(nsteps):
-            active, tau, slot, refresh = clock(mdl, t, it, st, g, rec, prm)
+            active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
             if active != 0:
                 gam = c.tmp[t]
                 control(mdl, v, t, d, tau, slot, 1, refresh, prm.profile, st, w, c, tasks, g, rec, gam)
@@ -267,7 +267,7 @@ def _build(scalar):  # noqa: C901
     def split_dynamics_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
                               prm: Params, it: int):
         t = wp.tid()
-        active, tau, slot, refresh = clock(mdl, t, it, st, g, rec, prm)
+        active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
         if active != 0:
             dynamics_terms(mdl, st.model_id[t], t, st, w)
 
@@ -275,7 +275,7 @@ def _build(scalar):  # noqa: C901
     def split_levels_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
                             prm: Params, it: int):
         t = wp.tid()
-        active, tau, slot, refresh = clock(mdl, t, it, st, g, rec, prm)
+        active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
         if active != 0 and prm.profile != 1:
             task_levels(mdl, st.model_id[t], t, g.data_id[t], tau, slot, st, w, c, tasks, g, rec)
 
@@ -283,7 +283,7 @@ def _build(scalar):  # noqa: C901
     def split_finish_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
                             prm: Params, it: int):
         t = wp.tid()
-        active, tau, slot, refresh = clock(mdl, t, it, st, g, rec, prm)
+        active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
         if active != 0 and (prm.profile == 0 or prm.profile == 3):
             C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
             C.finish(mdl, t, w, c, c.tmp[t])
@@ -292,7 +292,7 @@ def _build(scalar):  # noqa: C901
     def split_advance_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
                              prm: Params, it: int):
         t = wp.tid()
-        active, tau, slot, refresh = clock(mdl, t, it, st, g, rec, prm)
+        active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
         if active != 0 and prm.profile == 0:
             if slot >= 0:
                 record(mdl, st.model_id[t], t, g.data_id[t], tau, slot, st, w, c, g, rec, c.tmp[t])
