@@ -38,6 +38,17 @@ def test_inverse_dynamics_is_A_qdd_plus_bias_and_forward_inverts_it(dyn64, rng):
     assert np.abs(qdd2 - qdd).max() < 1e-8 * np.abs(qdd).max()
 
 
+def test_fused_terms_equal_crba_and_rnea(dyn64, rng):
+    """The step's two-sweep pass (FK + bias + composite inertias + A) against the separate algorithms."""
+    q = rng.uniform(-1, 1, (dyn64.T, dyn64.n))
+    qd = rng.uniform(-2, 2, (dyn64.T, dyn64.n))
+    A, b = dyn64.terms(q, qd)
+    A0 = dyn64.crba(q)
+    b0 = dyn64.bias_forces(q, qd)
+    assert np.abs(A - A0).max() < 1e-12 * np.abs(A0).max()
+    assert np.abs(b - b0).max() < 1e-12 * np.abs(b0).max()
+
+
 # every coordinate at once gets a random speed up to 0.5 rad/s (m/s for root slides): above the
 # joint speeds of the tai chi data, in the range where the first-order error term dominates
 VSCALE = 0.5

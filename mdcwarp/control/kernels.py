@@ -280,7 +280,8 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
 
     @wp.func
     def resolve_level(mdl: ModelArrays, t: int, r: int, c: CWork, tasks: Tasks, report: int):
-        """Resolve one level whose r whitened rows, eacc and epos are in place.
+        """Resolve one level whose r whitened rows, eacc, epos and rn (the rows' squared norms,
+        raw Lambda^-1 diagonal) are in place.
 
         Rank-revealing step: modified Gram-Schmidt with pivoting on the rows projected off the
         higher levels gives k orthonormal basis vectors u~ and the coefficients R (k x r) of the
@@ -298,7 +299,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         k0 = c.nsat[t]
         ref = zero
         for a in range(r):
-            ref = wp.max(ref, dot_sup(Jr[a], Jr[a], sup, 0, ns))
+            ref = wp.max(ref, rn[a])
         nb0 = c.nb[t]
         if nb0 >= n:  # the higher levels already took every direction: nothing is left for this one
             r = 0
@@ -429,6 +430,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 add_path(mdl, t, c, i)
                 c.eacc[t, r] = tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i] - dot_sup(Jr[r], c.z[t], c.sup[t], 0, c.nsup[t])
                 c.epos[t, r] = zero
+                c.rn[t, r] = dot_sup(Jr[r], Jr[r], c.sup[t], 0, c.nsup[t])
                 r += 1
         if r > 0:
             resolve_level(mdl, t, r, c, tasks, 0)

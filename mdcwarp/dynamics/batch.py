@@ -204,6 +204,16 @@ class Dynamics:
         """b(q, qd) + g(q), (T, n)."""
         return self.rnea(q, qd, None, gravity)
 
+    def terms(self, q, qd):
+        """A(q) (T, n, n) and b(q, qd) + g(q) (T, n) from the fused two-sweep pass the
+        reconstruction step uses (``dynamics_terms``); equal to ``crba`` and ``bias_forces``."""
+        q, qd = self._state(q, qd)
+        self.work.A.zero_()
+        self._launch(self.ns.terms_kernel, [self.mdl, self.model_id, q, qd, self.work])
+        A = self.work.A.numpy().astype(np.float64)
+        A = np.tril(A) + np.transpose(np.tril(A, -1), (0, 2, 1))
+        return A, self.work.bias.numpy().astype(np.float64)
+
     def forward_dynamics(self, q, qd, tau, gravity: bool = True) -> np.ndarray:
         """qdd = A^-1 (tau - b - g), (T, n); raises if A is not positive definite."""
         q, qd = self._state(q, qd)

@@ -233,6 +233,103 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
                 j = mdl.parent[j]
 
     @wp.func
+    def dynamics_terms(mdl: ModelArrays, v: int, t: int, q: wp.array2d(dtype=scalar), qd: wp.array2d(dtype=scalar),
+                       w: Work, M: wp.array2d(dtype=scalar)):
+        """forward_kinematics, the bias pass of rnea (b + g into w.bias, bias accelerations in
+        w.aw/w.av) and crba_into(M, lower tree entries) in two sweeps instead of five: one
+        root-to-leaf (poses, velocities, bias accelerations, link forces, composite inertias
+        seeded), one leaf-to-root (bias torques, forces and composites to the parent, then column
+        i of A, whose composite is complete once every child has been added). Each link's pose,
+        velocity and inertia are used while still in registers, and w.h / w.Io are not written."""
+        ident = wp.identity(n=3, dtype=scalar)
+        a0 = -mdl.gravity
+        for i in range(mdl.n):
+            par = mdl.parent[i]
+            Rp = ident
+            pp = vec3(zero)
+            vwp = vec3(zero)
+            vvp = vec3(zero)
+            apw = vec3(zero)
+            apv = a0
+            if par >= 0:
+                Rp = w.R[t, par]
+                pp = w.p[t, par]
+                vwp = w.vw[t, par]
+                vvp = w.vv[t, par]
+                apw = w.aw[t, par]
+                apv = w.av[t, par]
+            ax = mdl.axis[i]
+            z = Rp * ax
+            o = pp + Rp * mdl.pos0[v, i]
+            qi = q[t, i]
+            qdi = qd[t, i]
+            Ri = Rp
+            sw = vec3(zero)
+            sv = z
+            if mdl.jtype[i] == 0:
+                Ri = Rp * rot_axis(ax, qi)
+                sw = z
+                sv = wp.cross(o, z)
+            else:
+                o = o + z * qi
+            vw = vwp + sw * qdi
+            vv = vvp + sv * qdi
+            aw = apw + wp.cross(vw, sw) * qdi
+            av = apv + (wp.cross(vw, sv) + wp.cross(vv, sw)) * qdi
+            w.R[t, i] = Ri
+            w.p[t, i] = o
+            w.sw[t, i] = sw
+            w.sv[t, i] = sv
+            w.vw[t, i] = vw
+            w.vv[t, i] = vv
+            w.aw[t, i] = aw
+            w.av[t, i] = av
+            m = mdl.mass[v, i]
+            fw = vec3(zero)
+            fv = vec3(zero)
+            hh = vec3(zero)
+            Io = mat33(zero)
+            if m != zero:
+                c = o + Ri * mdl.com[v, i]
+                hh = c * m
+                Io = Ri * mdl.inertia[v, i] * wp.transpose(Ri) + skew_sq(c) * m
+                nw = Io * aw + wp.cross(hh, av)
+                nf = av * m - wp.cross(hh, aw)
+                pw = Io * vw + wp.cross(hh, vv)
+                pf = vv * m - wp.cross(hh, vw)
+                fw = nw + wp.cross(vw, pw) + wp.cross(vv, pf)
+                fv = nf + wp.cross(vw, pf)
+            w.fw[t, i] = fw
+            w.fv[t, i] = fv
+            w.cm[t, i] = m
+            w.ch[t, i] = hh
+            w.cI[t, i] = Io
+        for k in range(mdl.n):
+            i = mdl.n - 1 - k
+            par = mdl.parent[i]
+            sw = w.sw[t, i]
+            sv = w.sv[t, i]
+            fw = w.fw[t, i]
+            fv = w.fv[t, i]
+            cm = w.cm[t, i]
+            hh = w.ch[t, i]
+            cI = w.cI[t, i]
+            w.bias[t, i] = wp.dot(sw, fw) + wp.dot(sv, fv)
+            if par >= 0:
+                w.fw[t, par] = w.fw[t, par] + fw
+                w.fv[t, par] = w.fv[t, par] + fv
+                w.cm[t, par] = w.cm[t, par] + cm
+                w.ch[t, par] = w.ch[t, par] + hh
+                w.cI[t, par] = w.cI[t, par] + cI
+            Fw = cI * sw + wp.cross(hh, sv)
+            Fv = sv * cm - wp.cross(hh, sw)
+            M[i, i] = wp.dot(sw, Fw) + wp.dot(sv, Fv)
+            j = par
+            while j >= 0:
+                M[i, j] = wp.dot(w.sw[t, j], Fw) + wp.dot(w.sv[t, j], Fv)
+                j = mdl.parent[j]
+
+    @wp.func
     def crba(mdl: ModelArrays, v: int, t: int, w: Work):
         """Joint-space mass matrix A (composite rigid bodies) into w.A[t] (symmetric, tree entries)."""
         crba_into(mdl, v, t, w, w.A[t], 1)
@@ -400,6 +497,31 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             J[row + 2, j] = col[2]
             j = mdl.parent[j]
 
+    @wp.func
+    def marker_rows(mdl: ModelArrays, t: int, m: int, x: vec3, w: Work, Lt: wp.array2d(dtype=scalar),
+                    J: wp.array2d(dtype=scalar), row: int, z: wp.array(dtype=scalar), zq: wp.array(dtype=scalar),
+                    dz: wp.array(dtype=scalar), dzq: wp.array(dtype=scalar), nrm: wp.array(dtype=scalar)):
+        """A marker's three task rows: Jacobian (marker_jacobian) whitened in place (whiten_rows3),
+        and their products with the whitened vectors z and zq and their squared norms, summed
+        along the marker's path (the rows vanish elsewhere), into dz, dzq, nrm [row..row+2]."""
+        marker_jacobian(mdl, t, m, x, w, J, row)
+        leaf = mdl.marker_link[m]
+        whiten_rows3(mdl, Lt, leaf, J, row)
+        a = vec3(zero)
+        b = vec3(zero)
+        n2 = vec3(zero)
+        k = int(leaf)
+        while k >= 0:
+            jk = vec3(J[row, k], J[row + 1, k], J[row + 2, k])
+            a = a + jk * z[k]
+            b = b + jk * zq[k]
+            n2 = n2 + wp.cw_mul(jk, jk)
+            k = mdl.parent[k]
+        for c in range(3):
+            dz[row + c] = a[c]
+            dzq[row + c] = b[c]
+            nrm[row + c] = n2[c]
+
     # ---------------------------------------------------------------- kernels (tests, API, benchmarks)
 
     @wp.kernel(enable_backward=False, module="unique")
@@ -437,6 +559,13 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
         v = model_id[t]
         forward_kinematics(mdl, v, t, q, qd, w)
         crba(mdl, v, t, w)
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def terms_kernel(mdl: ModelArrays, model_id: wp.array(dtype=wp.int32), q: wp.array2d(dtype=scalar),
+                     qd: wp.array2d(dtype=scalar), w: Work):
+        """The step's fused pass (dynamics_terms): bias into w.bias, A's lower tree entries into w.A."""
+        t = wp.tid()
+        dynamics_terms(mdl, model_id[t], t, q, qd, w, w.A[t])
 
     @wp.kernel(enable_backward=False, module="unique")
     def forward_dynamics_kernel(mdl: ModelArrays, model_id: wp.array(dtype=wp.int32), q: wp.array2d(dtype=scalar),
@@ -481,8 +610,7 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
         """The benchmarked chain: FK + marker Jacobians and Jdot qdot + A + bias + factor + solve."""
         t = wp.tid()
         v = model_id[t]
-        forward_kinematics(mdl, v, t, q, qd, w)
-        rnea(mdl, v, t, qd, qd, 0, 1, w, w.bias)
+        dynamics_terms(mdl, v, t, q, qd, w, w.L[t])  # A's lower tree entries straight into the factor's storage
         Jt = J_out[t]
         for k in range(markers.shape[0]):
             m = markers[k]
@@ -490,7 +618,6 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             x_out[t, k] = x
             xdd_out[t, k] = xdd
             marker_jacobian(mdl, t, m, x, w, Jt, 3 * k)
-        crba_into(mdl, v, t, w, w.L[t], 0)  # A's lower tree entries straight into the factor's storage
         ltdl_inplace(mdl, w.L[t])
         for i in range(mdl.n):
             qdd[t, i] = tau[t, i] - w.bias[t, i]
@@ -533,6 +660,29 @@ def _build_tree(scalar, parent: tuple, leaves: tuple = ()):
     def whiten_rows3_native(Lt: wp.array2d(dtype=scalar), leaf: int, J: wp.array2d(dtype=scalar), row: int,
                             par: wp.array(dtype=wp.int32)): ...
 
+    @wp.func_native(sn["marker_rows"])
+    def marker_rows_native(sw: wp.array(dtype=D.vec3), sv: wp.array(dtype=D.vec3), x: D.vec3,
+                           Lt: wp.array2d(dtype=scalar), leaf: int, J: wp.array2d(dtype=scalar), row: int,
+                           z: wp.array(dtype=scalar), zq: wp.array(dtype=scalar), dz: wp.array(dtype=scalar),
+                           dzq: wp.array(dtype=scalar), nrm: wp.array(dtype=scalar)) -> int: ...
+
+    generic_marker_rows = D.marker_rows
+    Work = D.Work
+    vec3 = D.vec3
+    zero = scalar(0.0)
+
+    @wp.func
+    def marker_rows(mdl: ModelArrays, t: int, m: int, x: vec3, w: Work, Lt: wp.array2d(dtype=scalar),
+                    J: wp.array2d(dtype=scalar), row: int, z: wp.array(dtype=scalar), zq: wp.array(dtype=scalar),
+                    dz: wp.array(dtype=scalar), dzq: wp.array(dtype=scalar), nrm: wp.array(dtype=scalar)):
+        leaf = mdl.marker_link[m]
+        for i in range(mdl.n):
+            J[row, i] = zero
+            J[row + 1, i] = zero
+            J[row + 2, i] = zero
+        if marker_rows_native(w.sw[t], w.sv[t], x, Lt, leaf, J, row, z, zq, dz, dzq, nrm) == 0:
+            generic_marker_rows(mdl, t, m, x, w, Lt, J, row, z, zq, dz, dzq, nrm)
+
     @wp.func
     def ltdl_inplace(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar)):
         return ltdl_inplace_native(Lt)
@@ -560,7 +710,7 @@ def _build_tree(scalar, parent: tuple, leaves: tuple = ()):
 
     return SimpleNamespace(**{**vars(D), "parent": parent, "ltdl_inplace": ltdl_inplace, "ltdl_solve": ltdl_solve,
                               "whiten": whiten, "unwhiten": unwhiten, "whitened_force": whitened_force,
-                              "whiten_rows3": whiten_rows3})
+                              "whiten_rows3": whiten_rows3, "marker_rows": marker_rows})
 
 
 get_tree = per_scalar(_build_tree)

@@ -16,13 +16,14 @@ Functions (``Lt`` the (n, n) factor of one trial, lower tree entries, any stride
 - ``unwhiten(Lt, z, out)``: out = L^-1 D^-1/2 z.
 - ``whitened_force(Lt, z, out)``: out += L^T D^1/2 z.
 - ``whiten_rows3(Lt, leaf, J, row, par)``: a marker's three Jacobian rows whitened along its path.
+- ``marker_rows(...)``: a marker's Jacobian rows built, whitened and multiplied with z, zq in one pass.
 
 The controller's support loops for the same builds are in :mod:`mdcwarp.control.native`.
 """
 
 from __future__ import annotations
 
-__all__ = ["ancestors", "ctype", "snippets", "whiten_rows3"]
+__all__ = ["ancestors", "ctype", "marker_rows", "snippets", "whiten_rows3"]
 
 
 def ancestors(parent, k: int) -> list[int]:
@@ -177,6 +178,46 @@ def whiten_rows3(parent, ctype: str, leaves) -> str:
     return "\n".join(s)
 
 
+def marker_rows(parent, ctype: str, leaves) -> str:
+    """A marker's three task rows in one pass, for a marker on a link in ``leaves``: Jacobian
+    columns sv_j + sw_j x x along the path, whitened in registers (same operations as
+    whiten_rows3), stored once into rows row..row+2 of J, and their products with z and zq
+    summed along the path (leaf first) into dz/dzq[row..row+2], their squared norms into
+    nrm[row..row+2]. Returns 0 for a link without a
+    case (the caller falls back to the generic functions), 1 otherwise. J must be zero off the
+    path (the caller clears the rows)."""
+    def jx(c, j):
+        return f"(*(T_*)(J_b + (long long)(row + {c}) * J_0 + {j}LL * J_1))"
+
+    s = [f"typedef {ctype} T_;", "typedef wp::vec_t<3, T_> V3_;",
+         "char* Lt_b = (char*)Lt.data; const long long Lt_0 = Lt.strides[0], Lt_1 = Lt.strides[1];",
+         "char* J_b = (char*)J.data; const long long J_0 = J.strides[0], J_1 = J.strides[1];"]
+    s += [f"char* {v}_b = (char*){v}.data; const long long {v}_0 = {v}.strides[0];"
+          for v in ("sw", "sv", "z", "zq", "dz", "dzq", "nrm")]
+    s.append("switch (leaf) {")
+    for leaf in sorted({int(x) for x in leaves if int(x) >= 0}):
+        path = [leaf] + ancestors(parent, leaf)
+        s.append(f"case {leaf}: {{")
+        for j in path:
+            s.append(f"  const V3_ col{j} = *(const V3_*)(sv_b + {j}LL * sv_0) + wp::cross(*(const V3_*)(sw_b + {j}LL * sw_0), x);")
+            s += [f"  T_ x{c}_{j} = col{j}.c[{c}];" for c in range(3)]
+        for k in path:
+            for i in ancestors(parent, k):
+                s.append(f"  {{ const T_ l = {_L(k, i)};" + "".join(f" x{c}_{i} = x{c}_{i} - l * x{c}_{k};" for c in range(3)) + " }")
+            s.append(f"  {{ const T_ sc = T_(1) / wp::sqrt({_L(k, k)});" + "".join(f" x{c}_{k} = x{c}_{k} * sc;" for c in range(3)) + " }")
+        s += [f"  {jx(c, j)} = x{c}_{j};" for j in path for c in range(3)]
+        for out, v in (("dz", "z"), ("dzq", "zq")):
+            for c in range(3):
+                terms = " + ".join(f"x{c}_{j} * {_V(v, j)}" for j in path)
+                s.append(f"  (*(T_*)({out}_b + (long long)(row + {c}) * {out}_0)) = T_(0) + {terms};")
+        for c in range(3):
+            terms = " + ".join(f"x{c}_{j} * x{c}_{j}" for j in path)
+            s.append(f"  (*(T_*)(nrm_b + (long long)(row + {c}) * nrm_0)) = T_(0) + {terms};")
+        s.append("} return 1;")
+    s += ["default: return 0;", "}"]
+    return "\n".join(s)
+
+
 def ctype(scalar) -> str:
     """C++ name of a Warp scalar type in the snippets."""
     import warp as wp
@@ -189,4 +230,5 @@ def snippets(parent, ctype: str, leaves=()) -> dict[str, str]:
     marker-row whitening has one straight-line case per link in ``leaves``."""
     out = {f.__name__: f(parent, ctype) for f in (ltdl_inplace, ltdl_solve, whiten, unwhiten, whitened_force)}
     out["whiten_rows3"] = whiten_rows3(parent, ctype, leaves)
+    out["marker_rows"] = marker_rows(parent, ctype, leaves)
     return out

@@ -146,16 +146,17 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                     x, xd, xdd = D.marker_kinematics(mdl, v, t, m, w)
                     xg, vg, ag, ok = goal_at(g, d, m, tau)
                     if ok:
-                        D.marker_jacobian(mdl, t, m, x, w, Jr, r)
-                        D.whiten_rows3(mdl, Lt, mdl.marker_link[m], Jr, r)
+                        # rows, whitened, their products with the higher levels' z, zq (into eacc/epos)
+                        # and their squared norms (into rn)
+                        D.marker_rows(mdl, t, m, x, w, Lt, Jr, r, c.z[t], c.zq[t], c.eacc[t], c.epos[t], c.rn[t])
                         C.add_path(mdl, t, c, mdl.marker_link[m])
                         acc = C.servo(x, xd, xg, vg, ag, kp, kv, tasks.vmax)
                         e = xg - x
                         e2 += wp.dot(e, e)
                         ne += 1
                         for k in range(3):
-                            c.eacc[t, r + k] = acc[k] - xdd[k] - C.dot_sup(Jr[r + k], c.z[t], c.sup[t], 0, c.nsup[t])
-                            c.epos[t, r + k] = e[k] - C.dot_sup(Jr[r + k], c.zq[t], c.sup[t], 0, c.nsup[t])
+                            c.eacc[t, r + k] = acc[k] - xdd[k] - c.eacc[t, r + k]
+                            c.epos[t, r + k] = e[k] - c.epos[t, r + k]
                         r += 3
             cond, added = C.resolve_level(mdl, t, r, c, tasks, int(slot >= 0))
             if slot >= 0 and lev < rec.level_err.shape[2]:
@@ -188,9 +189,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
     @wp.func
     def dynamics_terms(mdl: ModelArrays, v: int, t: int, st: State, w: Work):
         """FK (with marker kinematics data), bias forces b + g, and A assembled into its LTDL factor."""
-        D.forward_kinematics(mdl, v, t, st.q, st.qd, w)
-        D.rnea(mdl, v, t, st.qd, st.qd, 0, 1, w, w.bias)
-        D.crba_into(mdl, v, t, w, w.L[t], 0)  # A is only needed as its factor: assemble it in place
+        D.dynamics_terms(mdl, v, t, st.q, st.qd, w, w.L[t])  # A is only needed as its factor: assemble it in place
         D.ltdl_inplace(mdl, w.L[t])
 
     @wp.func
