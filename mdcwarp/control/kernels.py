@@ -149,7 +149,46 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             i = sup[k]
             y[i] = y[i] - cf * x[i]
 
-    if parent is not None:  # native builds: the same two loops unrolled by four
+    @wp.func
+    def add2_sup(y1: wp.array(dtype=scalar), c1: scalar, y2: wp.array(dtype=scalar), c2: scalar,
+                 x: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), k0: int, ns: int):
+        """y1 += c1 x and y2 += c2 x over support entries k0..ns-1 (x read once)."""
+        for k in range(k0, ns):
+            i = sup[k]
+            xi = x[i]
+            y1[i] = y1[i] + c1 * xi
+            y2[i] = y2[i] + c2 * xi
+
+    @wp.func
+    def mgs_rows(J: wp.array2d(dtype=scalar), r: int, p: int, rn: wp.array(dtype=scalar), Rk: wp.array(dtype=scalar),
+                 u: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), k0: int, ns: int, book: int):
+        """One Gram-Schmidt step on rows 0..r-1 of J (row p skipped): J[a] -= (J[a] . u) u over
+        support entries k0..ns-1. ``book`` 1 (pivoting): only rows with rn[a] > 0, and the
+        coefficient goes to Rk[a] (0 for the others) and is taken off rn[a]; 0 (projection off
+        a basis vector): every row, the update skipped where the coefficient is exactly 0."""
+        for a in range(r):
+            if a != p:
+                if book == 0 or rn[a] > zero:
+                    cf = dot_sup(J[a], u, sup, k0, ns)
+                    if book != 0:
+                        Rk[a] = cf
+                        rn[a] = rn[a] - cf * cf
+                    if book != 0 or cf != zero:
+                        sub_sup(J[a], cf, u, sup, k0, ns)
+                else:
+                    Rk[a] = zero
+
+    @wp.func
+    def proj_off(y: wp.array(dtype=scalar), V: wp.array2d(dtype=scalar), a0: int, a1: int,
+                 sup: wp.array(dtype=wp.int32), k0: int, ns: int):
+        """y -= V[a] (V[a] . y) for a = a0..a1-1 in turn (modified Gram-Schmidt against
+        orthonormal rows of V) over support entries k0..ns-1; a zero coefficient skips its update."""
+        for a in range(a0, a1):
+            cf = dot_sup(y, V[a], sup, k0, ns)
+            if cf != zero:
+                sub_sup(y, cf, V[a], sup, k0, ns)
+
+    if parent is not None:  # native builds: the same loops unrolled by four
         from ..dynamics.treecode import ctype as c_type
         from . import native
 
@@ -163,8 +202,24 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         def sub_sup_native(y: wp.array(dtype=scalar), cf: scalar, x: wp.array(dtype=scalar),
                            sup: wp.array(dtype=wp.int32), k0: int, ns: int): ...
 
+        @wp.func_native(native.add2_sup(ctype))
+        def add2_sup_native(y1: wp.array(dtype=scalar), c1: scalar, y2: wp.array(dtype=scalar), c2: scalar,
+                            x: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), k0: int, ns: int): ...
+
+        @wp.func_native(native.mgs_rows(ctype))
+        def mgs_rows_native(J: wp.array2d(dtype=scalar), r: int, p: int, rn: wp.array(dtype=scalar),
+                            Rk: wp.array(dtype=scalar), u: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32),
+                            k0: int, ns: int, book: int): ...
+
+        @wp.func_native(native.proj_off(ctype))
+        def proj_off_native(y: wp.array(dtype=scalar), V: wp.array2d(dtype=scalar), a0: int, a1: int,
+                            sup: wp.array(dtype=wp.int32), k0: int, ns: int): ...
+
         dot_sup = dot_sup_native  # noqa: F811
+        proj_off = proj_off_native  # noqa: F811
         sub_sup = sub_sup_native  # noqa: F811
+        add2_sup = add2_sup_native  # noqa: F811
+        mgs_rows = mgs_rows_native  # noqa: F811
 
     @wp.func
     def add_path(mdl: ModelArrays, t: int, c: CWork, leaf: int):
@@ -186,10 +241,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         them exactly) are zeroed, the rest is modified Gram-Schmidt against U[k0:nb]."""
         for kk in range(k0):
             y[sup[kk]] = zero
-        for b in range(k0, nb):
-            cf = dot_sup(y, U[b], sup, k0, ns)
-            if cf != zero:
-                sub_sup(y, cf, U[b], sup, k0, ns)
+        proj_off(y, U, k0, nb, sup, k0, ns)
 
     @wp.func
     def jacobi_eig(G: wp.array2d(dtype=scalar), V: wp.array2d(dtype=scalar), r: int, max_sweeps: int):
@@ -303,8 +355,14 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         nb0 = c.nb[t]
         if nb0 >= n:  # the higher levels already took every direction: nothing is left for this one
             r = 0
-        for a in range(r):  # prioritized rows J~_{k|<k}: off the higher levels' basis
-            project_off_basis(Jr[a], U, nb0, sup, k0, ns)
+        # prioritized rows J~_{k|<k}: off the higher levels' basis (project_off_basis, all rows
+        # against one basis vector at a time)
+        for a in range(r):
+            for kk in range(k0):
+                Jr[a, sup[kk]] = zero
+        for b in range(k0, nb0):
+            mgs_rows(Jr, r, -1, rn, rn, U[b], sup, k0, ns, 0)
+        for a in range(r):
             rn[a] = dot_sup(Jr[a], Jr[a], sup, k0, ns)
         cut = wp.max(tasks.sr_eps * ref, tiny)
         Rc = c.Rc[t]
@@ -321,19 +379,11 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 Un = U[nb0 + k]
                 for i in range(n):  # every entry: outside the support the row is zero
                     Un[i] = Jr[p, i] / sq
-                for a in range(r):
-                    if a == p:
-                        Rc[k, a] = sq
-                        rn[a] = zero
-                        for kk in range(k0, ns):
-                            Jr[a, sup[kk]] = zero
-                    elif rn[a] > zero:
-                        cf = dot_sup(Jr[a], Un, sup, k0, ns)
-                        Rc[k, a] = cf
-                        sub_sup(Jr[a], cf, Un, sup, k0, ns)
-                        rn[a] = rn[a] - cf * cf
-                    else:
-                        Rc[k, a] = zero
+                Rc[k, p] = sq
+                rn[p] = zero
+                for kk in range(k0, ns):
+                    Jr[p, sup[kk]] = zero
+                mgs_rows(Jr, r, p, rn, Rc[k], Un, sup, k0, ns, 1)
                 k += 1
         cond = zero
         if k > 0:
@@ -368,9 +418,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             z = c.z[t]
             zq = c.zq[t]
             for i in range(k):
-                Ui = U[nb0 + i]
-                sub_sup(z, -ya[i], Ui, sup, k0, ns)
-                sub_sup(zq, -yp[i], Ui, sup, k0, ns)
+                add2_sup(z, ya[i], zq, yp[i], U[nb0 + i], sup, k0, ns)
             c.lev_start[t, nb0 + k] = nb0 + k
             for i in range(k):
                 c.lev_start[t, nb0 + i] = nb0
@@ -394,6 +442,14 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                     smax = wp.max(smax, E[i, i])
                     smin = wp.min(smin, E[i, i])
                 cond = smax / wp.max(smin, smax * scalar(1e-16))
+        # leave the rows all zero for the next level (every write to them was on the support):
+        # the marker rows are then built without clearing all n entries first
+        kc = k0
+        if r == 0:
+            kc = 0
+        for a in range(r_all):
+            for kk in range(kc, ns):
+                Jr[a, sup[kk]] = zero
         c.nb[t] = nb0 + k
         if nb0 + k == ns:  # the tasks so far span every support coordinate
             c.nsat[t] = ns
@@ -483,8 +539,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                             Vb[sup[kk]] = Vb[sup[kk]] * sc
                         kept += 1
                 c.nv[t] = kept
-            for a in range(c.nv[t]):
-                sub_sup(p, dot_sup(V[a], p, sup, 0, ns), V[a], sup, 0, ns)
+            proj_off(p, V, 0, c.nv[t], sup, 0, ns)
         D.whiten(mdl, Lt, p, pw)
         project_off_basis(pw, c.U[t], nb, sup, c.nsat[t], ns)
         for i in range(n):

@@ -9,7 +9,7 @@ in flight. The dot product's rounding differs from the sequential loop (tests: 1
 
 from __future__ import annotations
 
-__all__ = ["dot_sup", "sub_sup"]
+__all__ = ["add2_sup", "dot_sup", "mgs_rows", "proj_off", "sub_sup"]
 
 
 def dot_sup(ctype: str) -> str:
@@ -55,4 +55,128 @@ def sub_sup(ctype: str) -> str:
         "}",
         "for (; k < ns; ++k) { const int i = *(const int*)(s_b + (long long)k * s_0);"
         " T_* p = (T_*)(y_b + i * y_0); *p = *p - cf * *(const T_*)(x_b + i * x_0); }",
+    ])
+
+
+def add2_sup(ctype: str) -> str:
+    """y1 += c1 x and y2 += c2 x over the support entries k0..ns-1, four at a time (x read once)."""
+    return "\n".join([
+        f"typedef {ctype} T_;",
+        "char* a_b = (char*)y1.data; const long long a_0 = y1.strides[0];",
+        "char* b_b = (char*)y2.data; const long long b_0 = y2.strides[0];",
+        "const char* x_b = (const char*)x.data; const long long x_0 = x.strides[0];",
+        "const char* s_b = (const char*)sup.data; const long long s_0 = sup.strides[0];",
+        "int k = k0;",
+        "for (; k + 4 <= ns; k += 4) {",
+        "  int i[4]; T_ xv[4], av[4], bv[4];",
+        "  for (int u = 0; u < 4; ++u) i[u] = *(const int*)(s_b + (long long)(k + u) * s_0);",
+        "  for (int u = 0; u < 4; ++u) { xv[u] = *(const T_*)(x_b + i[u] * x_0);"
+        " av[u] = *(const T_*)(a_b + i[u] * a_0); bv[u] = *(const T_*)(b_b + i[u] * b_0); }",
+        "  for (int u = 0; u < 4; ++u) { *(T_*)(a_b + i[u] * a_0) = av[u] + c1 * xv[u];"
+        " *(T_*)(b_b + i[u] * b_0) = bv[u] + c2 * xv[u]; }",
+        "}",
+        "for (; k < ns; ++k) { const int i = *(const int*)(s_b + (long long)k * s_0); const T_ xi = *(const T_*)(x_b + i * x_0);",
+        "  T_* p = (T_*)(a_b + i * a_0); *p = *p + c1 * xi; T_* q = (T_*)(b_b + i * b_0); *q = *q + c2 * xi; }",
+    ])
+
+
+def mgs_rows(ctype: str) -> str:
+    """The Gram-Schmidt step of ``mgs_rows`` (see the Warp version for the contract) on two rows
+    at a time: both dot products (four partial sums each, as ``dot_sup``), then both updates, so
+    eight independent load chains are in flight instead of four. Per row the arithmetic is that
+    of dot_sup / sub_sup."""
+    def dot_block(rows):
+        out = ["  int k = k0;", "  for (; k + 4 <= ns; k += 4) {",
+               "    int i_[4]; for (int q = 0; q < 4; ++q) i_[q] = *(const int*)(s_b + (long long)(k + q) * s_0);",
+               "    T_ u_[4]; for (int q = 0; q < 4; ++q) u_[q] = *(const T_*)(u_b + i_[q] * u_0);"]
+        for x in rows:
+            out.append(f"    for (int q = 0; q < 4; ++q) s{x}[q] += *(const T_*)(y{x} + i_[q] * J_1) * u_[q];")
+        out += ["  }", "  for (; k < ns; ++k) { const int i = *(const int*)(s_b + (long long)k * s_0);"
+                " const T_ uu = *(const T_*)(u_b + i * u_0);"]
+        out += [f"    s{x}[0] += *(const T_*)(y{x} + i * J_1) * uu;" for x in rows]
+        out.append("  }")
+        return out
+
+    def sub_block(rows):
+        cond = " && ".join(f"do{x}" for x in rows)
+        out = [f"  if ({cond}) {{", "  int k = k0;", "  for (; k + 4 <= ns; k += 4) {",
+               "    int i_[4]; for (int q = 0; q < 4; ++q) i_[q] = *(const int*)(s_b + (long long)(k + q) * s_0);",
+               "    T_ u_[4]; for (int q = 0; q < 4; ++q) u_[q] = *(const T_*)(u_b + i_[q] * u_0);"]
+        for x in rows:
+            out.append(f"    T_ v{x}[4]; for (int q = 0; q < 4; ++q) v{x}[q] = *(T_*)(y{x} + i_[q] * J_1) - c{x} * u_[q];")
+        for x in rows:
+            out.append(f"    for (int q = 0; q < 4; ++q) *(T_*)(y{x} + i_[q] * J_1) = v{x}[q];")
+        out += ["  }", "  for (; k < ns; ++k) { const int i = *(const int*)(s_b + (long long)k * s_0);"
+                " const T_ uu = *(const T_*)(u_b + i * u_0);"]
+        out += [f"    {{ T_* e = (T_*)(y{x} + i * J_1); *e = *e - c{x} * uu; }}" for x in rows]
+        out += ["  }", "  }"]
+        return out
+
+    def finish(x):
+        return [f"  const T_ c{x} = (s{x}[0] + s{x}[1]) + (s{x}[2] + s{x}[3]);",
+                f"  if (book != 0) {{ *(T_*)(R_b + r{x} * R_0) = c{x};"
+                f" T_* e = (T_*)(rn_b + r{x} * rn_0); *e = *e - c{x} * c{x}; }}",
+                f"  const bool do{x} = book != 0 || c{x} != T_(0);"]
+
+    lines = [f"typedef {ctype} T_;",
+             "char* J_b = (char*)J.data; const long long J_0 = J.strides[0], J_1 = J.strides[1];",
+             "char* rn_b = (char*)rn.data; const long long rn_0 = rn.strides[0];",
+             "char* R_b = (char*)Rk.data; const long long R_0 = Rk.strides[0];",
+             "const char* u_b = (const char*)u.data; const long long u_0 = u.strides[0];",
+             "const char* s_b = (const char*)sup.data; const long long s_0 = sup.strides[0];",
+             "int a = 0;",
+             "while (true) {",
+             "  int ra = -1, rb = -1;",
+             "  while (a < r && rb < 0) {",
+             "    if (a != p) {",
+             "      if (book == 0 || *(const T_*)(rn_b + a * rn_0) > T_(0)) { if (ra < 0) ra = a; else rb = a; }",
+             "      else *(T_*)(R_b + a * R_0) = T_(0);",
+             "    }",
+             "    ++a;",
+             "  }",
+             "  if (ra < 0) break;",
+             "  char* ya = J_b + ra * J_0;",
+             "  if (rb >= 0) {",
+             "  char* yb = J_b + rb * J_0;",
+             "  T_ sa[4] = {T_(0), T_(0), T_(0), T_(0)}, sb[4] = {T_(0), T_(0), T_(0), T_(0)};"]
+    lines += dot_block("ab") + finish("a") + finish("b")
+    lines += ["  if (!doa || !dob) {"]
+    for x in "ab":
+        lines += [f"  if (do{x}) {{ int k = k0; for (; k < ns; ++k) {{ const int i = *(const int*)(s_b + (long long)k * s_0);",
+                  f"    T_* e = (T_*)(y{x} + i * J_1); *e = *e - c{x} * *(const T_*)(u_b + i * u_0); }} }}"]
+    lines += ["  }"] + sub_block("ab")
+    lines += ["  } else {", "  T_ sa[4] = {T_(0), T_(0), T_(0), T_(0)};"]
+    lines += dot_block("a") + finish("a") + sub_block("a")
+    lines += ["  }", "}"]
+    return "\n".join(lines)
+
+
+def proj_off(ctype: str) -> str:
+    """``proj_off`` in blocks of four rows of V: the four coefficients against y as it stands
+    before the block (classical Gram-Schmidt inside a block, modified between blocks; for
+    orthonormal rows the two agree to rounding), then one pass y -= sum_q c_q V[a+q]. The four
+    dot products share the loads of y, so their load chains overlap."""
+    return "\n".join([
+        f"typedef {ctype} T_;",
+        "char* y_b = (char*)y.data; const long long y_0 = y.strides[0];",
+        "const char* V_b = (const char*)V.data; const long long V_0 = V.strides[0], V_1 = V.strides[1];",
+        "const char* s_b = (const char*)sup.data; const long long s_0 = sup.strides[0];",
+        "for (int a = a0; a < a1; a += 4) {",
+        "  const int m = (a1 - a < 4) ? (a1 - a) : 4;",
+        "  const char* v_[4]; for (int q = 0; q < 4; ++q) v_[q] = V_b + (long long)(a + (q < m ? q : 0)) * V_0;",
+        "  T_ c_[4] = {T_(0), T_(0), T_(0), T_(0)};",
+        "  for (int k = k0; k < ns; ++k) {",
+        "    const long long i = *(const int*)(s_b + (long long)k * s_0);",
+        "    const T_ yi = *(const T_*)(y_b + i * y_0);",
+        "    for (int q = 0; q < 4; ++q) c_[q] += yi * *(const T_*)(v_[q] + i * V_1);",
+        "  }",
+        "  for (int q = m; q < 4; ++q) c_[q] = T_(0);",
+        "  if (c_[0] == T_(0) && c_[1] == T_(0) && c_[2] == T_(0) && c_[3] == T_(0)) continue;",
+        "  for (int k = k0; k < ns; ++k) {",
+        "    const long long i = *(const int*)(s_b + (long long)k * s_0);",
+        "    T_* e = (T_*)(y_b + i * y_0); T_ yi = *e;",
+        "    for (int q = 0; q < 4; ++q) yi = yi - c_[q] * *(const T_*)(v_[q] + i * V_1);",
+        "    *e = yi;",
+        "  }",
+        "}",
     ])

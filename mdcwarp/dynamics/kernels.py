@@ -669,17 +669,12 @@ def _build_tree(scalar, parent: tuple, leaves: tuple = ()):
     generic_marker_rows = D.marker_rows
     Work = D.Work
     vec3 = D.vec3
-    zero = scalar(0.0)
 
     @wp.func
     def marker_rows(mdl: ModelArrays, t: int, m: int, x: vec3, w: Work, Lt: wp.array2d(dtype=scalar),
                     J: wp.array2d(dtype=scalar), row: int, z: wp.array(dtype=scalar), zq: wp.array(dtype=scalar),
                     dz: wp.array(dtype=scalar), dzq: wp.array(dtype=scalar), nrm: wp.array(dtype=scalar)):
         leaf = mdl.marker_link[m]
-        for i in range(mdl.n):
-            J[row, i] = zero
-            J[row + 1, i] = zero
-            J[row + 2, i] = zero
         if marker_rows_native(w.sw[t], w.sv[t], x, Lt, leaf, J, row, z, zq, dz, dzq, nrm) == 0:
             generic_marker_rows(mdl, t, m, x, w, Lt, J, row, z, zq, dz, dzq, nrm)
 

@@ -184,8 +184,9 @@ def marker_rows(parent, ctype: str, leaves) -> str:
     whiten_rows3), stored once into rows row..row+2 of J, and their products with z and zq
     summed along the path (leaf first) into dz/dzq[row..row+2], their squared norms into
     nrm[row..row+2]. Returns 0 for a link without a
-    case (the caller falls back to the generic functions), 1 otherwise. J must be zero off the
-    path (the caller clears the rows)."""
+    case (the caller falls back to the generic functions), 1 otherwise. Only the path entries
+    are written: the rest of the three rows must be zero already (the controller leaves its rows
+    zero after each level)."""
     def jx(c, j):
         return f"(*(T_*)(J_b + (long long)(row + {c}) * J_0 + {j}LL * J_1))"
 
