@@ -23,6 +23,8 @@ The controller's support loops for the same builds are in :mod:`mdcwarp.control.
 
 from __future__ import annotations
 
+import re
+
 __all__ = ["ancestors", "ctype", "marker_rows", "snippets", "whiten_rows3"]
 
 
@@ -69,16 +71,23 @@ def _stages(head: list[str], steps: list[list[str]], tail: list[str], min_loads:
     if cur:
         stages.append(cur)
     bases = sorted({b for line in head if line.startswith("char* ") for b in [line.split()[1]]})
-    # the base pointers pass through an opaque move every iteration, so no address of a stage can
-    # be computed once outside the loop and held in registers through all of them
+    strides = sorted({m for line in head if line.startswith("char* ") for m in re.findall(r"\b(\w+_[01]) =", line)})
+    # the base pointers and strides pass through an opaque move every iteration, so no address
+    # or offset of a stage can be computed once outside the loop and held in registers through
+    # all of them (hoisted stride products alone took ~150 registers in the LTDL)
     body = ["#pragma unroll 1", f"for (int stage_ = 0; stage_ < {len(stages)}; ++stage_) {{",
             "#if defined(__CUDA_ARCH__)",
             "int case_; asm volatile(\"mov.b32 %0, %1;\" : \"=r\"(case_) : \"r\"(stage_));"]
     body += [f"char* {b}s; asm volatile(\"mov.b64 %0, %1;\" : \"=l\"({b}s) : \"l\"({b}));" for b in bases]
-    body += ["#else", "int case_ = stage_;"] + [f"char* {b}s = {b};" for b in bases] + ["#endif", "switch (case_) {"]
+    body += [f"long long {x}s; asm volatile(\"mov.b64 %0, %1;\" : \"=l\"({x}s) : \"l\"({x}));" for x in strides]
+    body += ["#else", "int case_ = stage_;"] + [f"char* {b}s = {b};" for b in bases]
+    body += [f"const long long {x}s = {x};" for x in strides] + ["#endif", "switch (case_) {"]
+    pat = re.compile(r"\b(" + "|".join(strides) + r")\b") if strides else None
     for c, st in enumerate(stages):
         for b in bases:
             st = [line.replace(f"{b} +", f"{b}s +") for line in st]
+        if pat is not None:
+            st = [pat.sub(lambda m: m.group(1) + "s", line) for line in st]
         body += [f"case {c}: {{"] + ["  " + line for line in st] + ["} break;"]
     body += ["default: break;", "}", "}"]
     return "\n".join(head + body + tail)
@@ -118,23 +127,27 @@ def whitened_force(parent, ctype: str) -> str:
     return _stages(head, steps, [])
 
 
-def ltdl_inplace(parent, ctype: str) -> str:
-    """Step k (leaves first): row k stays in registers while each ancestor row i is loaded,
-    updated and stored."""
+def ltdl_inplace(parent, ctype: str, min_loads: int = 24) -> str:
+    """Step k (leaves first): row k is loaded into registers (r_j, declared once for all steps),
+    then each ancestor row i is loaded, updated and stored; the steps are cut into stages of at
+    least ``min_loads`` accesses, so one stage's loads overlap without every address of a step
+    being held at once (sm_90: 84 registers, no spill; one stage per k with hoistable strides
+    took 255 and spilled 0.8 KB)."""
     n = len(parent)
     steps = []
     for k in range(n - 1, -1, -1):
         anc = ancestors(parent, k)
         if not anc:
             continue
-        st = [f"T_ r{j} = {_L(k, j)};" for j in [k] + anc]
+        steps.append([f"r{j} = {_L(k, j)};" for j in [k] + anc])
         for i in anc:
-            st.append(f"{{ const T_ a = r{i} / r{k};")
+            st = [f"{{ const T_ a = r{i} / r{k};"]
             st += [f"  {_L(i, j)} = {_L(i, j)} - a * r{j};" for j in [i] + ancestors(parent, i)]
-            st.append(f"  r{i} = a; }}")
-        steps.append(st + [f"{_L(k, j)} = r{j};" for j in anc])
+            st.append(f"  r{i} = a; {_L(k, i)} = a; }}")
+            steps.append(st)
     tail = ["T_ dmin = " + _L(0, 0) + ";"] + [f"dmin = wp::min(dmin, {_L(k, k)});" for k in range(1, n)]
-    return _stages(_prelude(ctype), steps, tail + ["return dmin;"], min_loads=1)
+    head = _prelude(ctype) + [f"T_ r{j} = T_(0);" for j in range(n)]
+    return _stages(head, steps, tail + ["return dmin;"], min_loads=min_loads)
 
 
 def whiten_rows3(parent, ctype: str, leaves) -> str:
