@@ -96,7 +96,11 @@ def _structs(scalar):
         Vq: wp.array3d(dtype=scalar)  # (T, n, n) orthonormal joint-space basis of the task rows (posture)
         nv: wp.array(dtype=wp.int32)  # (T,) its size; -1 until first built
         sup: wp.array2d(dtype=wp.int32)  # (T, n) DoFs that move some controlled marker this step (support)
-        insup: wp.array2d(dtype=wp.int32)  # (T, n) 1 where a DoF is in the support
+        insup: wp.array2d(dtype=wp.int32)  # (T, n) 1 + its position in sup where a DoF is in the support, else 0
+        rlo: wp.array2d(dtype=wp.int32)  # (T, R) a row is zero outside support positions rlo..rhi-1
+        rhi: wp.array2d(dtype=wp.int32)  # (T, R)
+        ulo: wp.array2d(dtype=wp.int32)  # (T, n) the same range for each basis vector
+        uhi: wp.array2d(dtype=wp.int32)  # (T, n)
         nsup: wp.array(dtype=wp.int32)  # (T,) support size
         nsat: wp.array(dtype=wp.int32)  # (T,) the first nsat support DoFs are saturated: U[:nsat] spans them exactly
         nb: wp.array(dtype=wp.int32)  # (T,) basis size (rank taken by the tasks)
@@ -161,22 +165,45 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
 
     @wp.func
     def mgs_rows(J: wp.array2d(dtype=scalar), r: int, p: int, rn: wp.array(dtype=scalar), Rk: wp.array(dtype=scalar),
-                 u: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), k0: int, ns: int, book: int):
-        """One Gram-Schmidt step on rows 0..r-1 of J (row p skipped): J[a] -= (J[a] . u) u over
-        support entries k0..ns-1. ``book`` 1 (pivoting): only rows with rn[a] > 0, and the
-        coefficient goes to Rk[a] (0 for the others) and is taken off rn[a]; 0 (projection off
-        a basis vector): every row, the update skipped where the coefficient is exactly 0."""
+                 u: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), ulo: int, uhi: int,
+                 lo: wp.array(dtype=wp.int32), hi: wp.array(dtype=wp.int32), book: int):
+        """One Gram-Schmidt step on rows 0..r-1 of J (row p skipped): J[a] -= (J[a] . u) u, with
+        u zero outside support positions ulo..uhi-1 and row a outside lo[a]..hi[a]-1: the
+        products run over the overlap only (a row that does not overlap u has coefficient 0
+        exactly), and a row's range grows by u's when it is updated. ``book`` 1 (pivoting): only
+        rows with rn[a] > 0, the coefficient goes to Rk[a] (0 for the others) and is taken off
+        rn[a]; 0 (projection off a basis vector): every row. A zero coefficient skips the update
+        (it would change nothing)."""
         for a in range(r):
             if a != p:
+                cf = zero
                 if book == 0 or rn[a] > zero:
-                    cf = dot_sup(J[a], u, sup, k0, ns)
-                    if book != 0:
-                        Rk[a] = cf
-                        rn[a] = rn[a] - cf * cf
-                    if book != 0 or cf != zero:
-                        sub_sup(J[a], cf, u, sup, k0, ns)
-                else:
-                    Rk[a] = zero
+                    a0 = wp.max(lo[a], ulo)
+                    a1 = wp.min(hi[a], uhi)
+                    if a0 < a1:
+                        cf = dot_sup(J[a], u, sup, a0, a1)
+                        if book != 0:
+                            rn[a] = rn[a] - cf * cf
+                        if cf != zero:
+                            sub_sup(J[a], cf, u, sup, ulo, uhi)
+                            lo[a] = wp.min(lo[a], ulo)
+                            hi[a] = wp.max(hi[a], uhi)
+                if book != 0:
+                    Rk[a] = cf
+
+    @wp.func
+    def path_range(mdl: ModelArrays, t: int, c: CWork, leaf: int):
+        """(lo, hi): the support positions of DoF ``leaf`` and its ancestors lie in lo..hi-1
+        (they must be in the support)."""
+        lo = int(c.nsup[t])
+        hi = int(0)
+        k = int(leaf)
+        while k >= 0:
+            pos = c.insup[t, k] - 1
+            lo = wp.min(lo, pos)
+            hi = wp.max(hi, pos + 1)
+            k = mdl.parent[k]
+        return lo, hi
 
     @wp.func
     def proj_off(y: wp.array(dtype=scalar), V: wp.array2d(dtype=scalar), a0: int, a1: int,
@@ -209,7 +236,8 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         @wp.func_native(native.mgs_rows(ctype))
         def mgs_rows_native(J: wp.array2d(dtype=scalar), r: int, p: int, rn: wp.array(dtype=scalar),
                             Rk: wp.array(dtype=scalar), u: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32),
-                            k0: int, ns: int, book: int): ...
+                            ulo: int, uhi: int, lo: wp.array(dtype=wp.int32), hi: wp.array(dtype=wp.int32),
+                            book: int): ...
 
         @wp.func_native(native.proj_off(ctype))
         def proj_off_native(y: wp.array(dtype=scalar), V: wp.array2d(dtype=scalar), a0: int, a1: int,
@@ -229,7 +257,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         while j >= 0:
             if c.insup[t, j] != 0:
                 break
-            c.insup[t, j] = 1
+            c.insup[t, j] = c.nsup[t] + 1
             c.sup[t, c.nsup[t]] = j
             c.nsup[t] = c.nsup[t] + 1
             j = mdl.parent[j]
@@ -356,14 +384,22 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         if nb0 >= n:  # the higher levels already took every direction: nothing is left for this one
             r = 0
         # prioritized rows J~_{k|<k}: off the higher levels' basis (project_off_basis, all rows
-        # against one basis vector at a time)
+        # against one basis vector at a time); rows and basis vectors carry the range of support
+        # positions outside which they are zero, and only positions >= k0 remain
+        rlo = c.rlo[t]
+        rhi = c.rhi[t]
+        ulo = c.ulo[t]
+        uhi = c.uhi[t]
         for a in range(r):
-            for kk in range(k0):
+            for kk in range(rlo[a], wp.min(rhi[a], k0)):
                 Jr[a, sup[kk]] = zero
+            rlo[a] = wp.max(rlo[a], k0)
         for b in range(k0, nb0):
-            mgs_rows(Jr, r, -1, rn, rn, U[b], sup, k0, ns, 0)
+            mgs_rows(Jr, r, -1, rn, rn, U[b], sup, wp.max(ulo[b], k0), uhi[b], rlo, rhi, 0)
         for a in range(r):
-            rn[a] = dot_sup(Jr[a], Jr[a], sup, k0, ns)
+            rn[a] = zero
+            if rlo[a] < rhi[a]:
+                rn[a] = dot_sup(Jr[a], Jr[a], sup, rlo[a], rhi[a])
         cut = wp.max(tasks.sr_eps * ref, tiny)
         Rc = c.Rc[t]
         k = int(0)
@@ -375,15 +411,19 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                     best = rn[a]
                     p = a
             if p >= 0 and nb0 + k < n:
-                sq = wp.sqrt(dot_sup(Jr[p], Jr[p], sup, k0, ns))  # exact norm of the pivot (rn is downdated)
+                plo = rlo[p]
+                phi = rhi[p]
+                sq = wp.sqrt(dot_sup(Jr[p], Jr[p], sup, plo, phi))  # exact norm of the pivot (rn is downdated)
                 Un = U[nb0 + k]
                 for i in range(n):  # every entry: outside the support the row is zero
                     Un[i] = Jr[p, i] / sq
+                ulo[nb0 + k] = plo
+                uhi[nb0 + k] = phi
                 Rc[k, p] = sq
                 rn[p] = zero
-                for kk in range(k0, ns):
+                for kk in range(plo, phi):
                     Jr[p, sup[kk]] = zero
-                mgs_rows(Jr, r, p, rn, Rc[k], Un, sup, k0, ns, 1)
+                mgs_rows(Jr, r, p, rn, Rc[k], Un, sup, plo, phi, rlo, rhi, 1)
                 k += 1
         cond = zero
         if k > 0:
@@ -418,7 +458,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             z = c.z[t]
             zq = c.zq[t]
             for i in range(k):
-                add2_sup(z, ya[i], zq, yp[i], U[nb0 + i], sup, k0, ns)
+                add2_sup(z, ya[i], zq, yp[i], U[nb0 + i], sup, ulo[nb0 + i], uhi[nb0 + i])
             c.lev_start[t, nb0 + k] = nb0 + k
             for i in range(k):
                 c.lev_start[t, nb0 + i] = nb0
@@ -442,13 +482,10 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                     smax = wp.max(smax, E[i, i])
                     smin = wp.min(smin, E[i, i])
                 cond = smax / wp.max(smin, smax * scalar(1e-16))
-        # leave the rows all zero for the next level (every write to them was on the support):
-        # the marker rows are then built without clearing all n entries first
-        kc = k0
-        if r == 0:
-            kc = 0
+        # leave the rows all zero for the next level (every write to them was inside their
+        # ranges): the marker rows are then built without clearing all n entries first
         for a in range(r_all):
-            for kk in range(kc, ns):
+            for kk in range(c.rlo[t, a], c.rhi[t, a]):
                 Jr[a, sup[kk]] = zero
         c.nb[t] = nb0 + k
         if nb0 + k == ns:  # the tasks so far span every support coordinate
@@ -484,6 +521,9 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 Jr[r, i] = one
                 D.whiten_row1(mdl, Lt, i, Jr, r)
                 add_path(mdl, t, c, i)
+                plo, phi = path_range(mdl, t, c, i)
+                c.rlo[t, r] = plo
+                c.rhi[t, r] = phi
                 c.eacc[t, r] = tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i] - dot_sup(Jr[r], c.z[t], c.sup[t], 0, c.nsup[t])
                 c.epos[t, r] = zero
                 c.rn[t, r] = dot_sup(Jr[r], Jr[r], c.sup[t], 0, c.nsup[t])

@@ -81,56 +81,67 @@ def add2_sup(ctype: str) -> str:
 
 
 def mgs_rows(ctype: str) -> str:
-    """The Gram-Schmidt step of ``mgs_rows`` (see the Warp version for the contract) on two rows
-    at a time: both dot products (four partial sums each, as ``dot_sup``), then both updates, so
+    """The Gram-Schmidt step of ``mgs_rows`` (see the Warp version for the contract: row and
+    vector ranges, ``book``) on two rows at a time: both dot products (four partial sums each, as
+    ``dot_sup``) over the union of their overlaps with u, then both updates over u's range, so
     eight independent load chains are in flight instead of four. Per row the arithmetic is that
-    of dot_sup / sub_sup."""
+    of dot_sup / sub_sup (terms outside a row's own overlap are exact zeros)."""
     def dot_block(rows):
-        out = ["  int k = k0;", "  for (; k + 4 <= ns; k += 4) {",
+        out = ["  int k = d0;", "  for (; k + 4 <= d1; k += 4) {",
                "    int i_[4]; for (int q = 0; q < 4; ++q) i_[q] = *(const int*)(s_b + (long long)(k + q) * s_0);",
                "    T_ u_[4]; for (int q = 0; q < 4; ++q) u_[q] = *(const T_*)(u_b + i_[q] * u_0);"]
         for x in rows:
             out.append(f"    for (int q = 0; q < 4; ++q) s{x}[q] += *(const T_*)(y{x} + i_[q] * J_1) * u_[q];")
-        out += ["  }", "  for (; k < ns; ++k) { const int i = *(const int*)(s_b + (long long)k * s_0);"
+        out += ["  }", "  for (; k < d1; ++k) { const int i = *(const int*)(s_b + (long long)k * s_0);"
                 " const T_ uu = *(const T_*)(u_b + i * u_0);"]
         out += [f"    s{x}[0] += *(const T_*)(y{x} + i * J_1) * uu;" for x in rows]
         out.append("  }")
         return out
 
-    def sub_block(rows):
-        cond = " && ".join(f"do{x}" for x in rows)
-        out = [f"  if ({cond}) {{", "  int k = k0;", "  for (; k + 4 <= ns; k += 4) {",
+    def sub_one(x):
+        return [f"  if (c{x} != T_(0)) {{ for (int k = ulo; k < uhi; ++k) {{ const int i = *(const int*)(s_b + (long long)k * s_0);",
+                f"    T_* e = (T_*)(y{x} + i * J_1); *e = *e - c{x} * *(const T_*)(u_b + i * u_0); }} }}"]
+
+    def sub_two():
+        out = ["  int k = ulo;", "  for (; k + 4 <= uhi; k += 4) {",
                "    int i_[4]; for (int q = 0; q < 4; ++q) i_[q] = *(const int*)(s_b + (long long)(k + q) * s_0);",
                "    T_ u_[4]; for (int q = 0; q < 4; ++q) u_[q] = *(const T_*)(u_b + i_[q] * u_0);"]
-        for x in rows:
+        for x in "ab":
             out.append(f"    T_ v{x}[4]; for (int q = 0; q < 4; ++q) v{x}[q] = *(T_*)(y{x} + i_[q] * J_1) - c{x} * u_[q];")
-        for x in rows:
+        for x in "ab":
             out.append(f"    for (int q = 0; q < 4; ++q) *(T_*)(y{x} + i_[q] * J_1) = v{x}[q];")
-        out += ["  }", "  for (; k < ns; ++k) { const int i = *(const int*)(s_b + (long long)k * s_0);"
+        out += ["  }", "  for (; k < uhi; ++k) { const int i = *(const int*)(s_b + (long long)k * s_0);"
                 " const T_ uu = *(const T_*)(u_b + i * u_0);"]
-        out += [f"    {{ T_* e = (T_*)(y{x} + i * J_1); *e = *e - c{x} * uu; }}" for x in rows]
-        out += ["  }", "  }"]
+        out += [f"    {{ T_* e = (T_*)(y{x} + i * J_1); *e = *e - c{x} * uu; }}" for x in "ab"]
+        out.append("  }")
         return out
 
     def finish(x):
         return [f"  const T_ c{x} = (s{x}[0] + s{x}[1]) + (s{x}[2] + s{x}[3]);",
                 f"  if (book != 0) {{ *(T_*)(R_b + r{x} * R_0) = c{x};"
                 f" T_* e = (T_*)(rn_b + r{x} * rn_0); *e = *e - c{x} * c{x}; }}",
-                f"  const bool do{x} = book != 0 || c{x} != T_(0);"]
+                f"  if (c{x} != T_(0)) {{ int* l = (int*)(lo_b + r{x} * lo_0); int* h = (int*)(hi_b + r{x} * hi_0);"
+                f" if (ulo < *l) *l = ulo; if (uhi > *h) *h = uhi; }}"]
 
     lines = [f"typedef {ctype} T_;",
              "char* J_b = (char*)J.data; const long long J_0 = J.strides[0], J_1 = J.strides[1];",
              "char* rn_b = (char*)rn.data; const long long rn_0 = rn.strides[0];",
              "char* R_b = (char*)Rk.data; const long long R_0 = Rk.strides[0];",
+             "char* lo_b = (char*)lo.data; const long long lo_0 = lo.strides[0];",
+             "char* hi_b = (char*)hi.data; const long long hi_0 = hi.strides[0];",
              "const char* u_b = (const char*)u.data; const long long u_0 = u.strides[0];",
              "const char* s_b = (const char*)sup.data; const long long s_0 = sup.strides[0];",
              "int a = 0;",
              "while (true) {",
-             "  int ra = -1, rb = -1;",
+             "  int ra = -1, rb = -1, a0 = 0, a1 = 0, b0 = 0, b1 = 0;",
              "  while (a < r && rb < 0) {",
              "    if (a != p) {",
-             "      if (book == 0 || *(const T_*)(rn_b + a * rn_0) > T_(0)) { if (ra < 0) ra = a; else rb = a; }",
-             "      else *(T_*)(R_b + a * R_0) = T_(0);",
+             "      bool ok = book == 0 || *(const T_*)(rn_b + a * rn_0) > T_(0);",
+             "      const int l = *(const int*)(lo_b + a * lo_0), h = *(const int*)(hi_b + a * hi_0);",
+             "      const int o0 = l > ulo ? l : ulo, o1 = h < uhi ? h : uhi;",
+             "      ok = ok && o0 < o1;",
+             "      if (ok) { if (ra < 0) { ra = a; a0 = o0; a1 = o1; } else { rb = a; b0 = o0; b1 = o1; } }",
+             "      else if (book != 0) *(T_*)(R_b + a * R_0) = T_(0);",
              "    }",
              "    ++a;",
              "  }",
@@ -138,15 +149,12 @@ def mgs_rows(ctype: str) -> str:
              "  char* ya = J_b + ra * J_0;",
              "  if (rb >= 0) {",
              "  char* yb = J_b + rb * J_0;",
+             "  const int d0 = a0 < b0 ? a0 : b0, d1 = a1 > b1 ? a1 : b1;",
              "  T_ sa[4] = {T_(0), T_(0), T_(0), T_(0)}, sb[4] = {T_(0), T_(0), T_(0), T_(0)};"]
-    lines += dot_block("ab") + finish("a") + finish("b")
-    lines += ["  if (!doa || !dob) {"]
-    for x in "ab":
-        lines += [f"  if (do{x}) {{ int k = k0; for (; k < ns; ++k) {{ const int i = *(const int*)(s_b + (long long)k * s_0);",
-                  f"    T_* e = (T_*)(y{x} + i * J_1); *e = *e - c{x} * *(const T_*)(u_b + i * u_0); }} }}"]
-    lines += ["  }"] + sub_block("ab")
-    lines += ["  } else {", "  T_ sa[4] = {T_(0), T_(0), T_(0), T_(0)};"]
-    lines += dot_block("a") + finish("a") + sub_block("a")
+    lines += ["  {"] + dot_block("ab") + ["  }"] + finish("a") + finish("b")
+    lines += ["  if (ca != T_(0) && cb != T_(0)) {"] + sub_two() + ["  } else {"] + sub_one("a") + sub_one("b") + ["  }"]
+    lines += ["  } else {", "  const int d0 = a0, d1 = a1;", "  T_ sa[4] = {T_(0), T_(0), T_(0), T_(0)};"]
+    lines += ["  {"] + dot_block("a") + ["  }"] + finish("a") + sub_one("a")
     lines += ["  }", "}"]
     return "\n".join(lines)
 

@@ -150,6 +150,10 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                         # and their squared norms (into rn)
                         D.marker_rows(mdl, t, m, x, w, Lt, Jr, r, c.z[t], c.zq[t], c.eacc[t], c.epos[t], c.rn[t])
                         C.add_path(mdl, t, c, mdl.marker_link[m])
+                        lo, hi = C.path_range(mdl, t, c, mdl.marker_link[m])
+                        for k in range(3):
+                            c.rlo[t, r + k] = lo
+                            c.rhi[t, r + k] = hi
                         acc = C.servo(x, xd, xg, vg, ag, kp, kv, tasks.vmax)
                         e = xg - x
                         e2 += wp.dot(e, e)
