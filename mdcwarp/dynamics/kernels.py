@@ -18,6 +18,7 @@ Shapes use T trials, n DoFs (links), M markers, V model variants (``model_id[t]`
 """
 
 # no `from __future__ import annotations`: Warp resolves the closure types in annotations eagerly
+import os
 from types import SimpleNamespace
 
 import warp as wp
@@ -677,6 +678,12 @@ def _build_tree(scalar, parent: tuple, leaves: tuple = ()):
         leaf = mdl.marker_link[m]
         if marker_rows_native(w.sw[t], w.sv[t], x, Lt, leaf, J, row, z, zq, dz, dzq, nrm) == 0:
             generic_marker_rows(mdl, t, m, x, w, Lt, J, row, z, zq, dz, dzq, nrm)
+
+    # Throughput experiment, read when the kernels are first built: MDCWARP_MARKER_ROWS=generic
+    # keeps the run-time path walks for the marker rows in an otherwise native build (sm_90:
+    # the native rows take the levels kernel from 228 registers, no spill, to 255 + 0.46 KB).
+    if os.environ.get("MDCWARP_MARKER_ROWS") == "generic":
+        marker_rows = generic_marker_rows  # noqa: F811
 
     @wp.func
     def ltdl_inplace(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar)):
