@@ -657,10 +657,6 @@ def _build_tree(scalar, parent: tuple, leaves: tuple = ()):
     def whitened_force_native(Lt: wp.array2d(dtype=scalar), z: wp.array(dtype=scalar),
                               out: wp.array(dtype=scalar)): ...
 
-    @wp.func_native(sn["whiten_rows3"])
-    def whiten_rows3_native(Lt: wp.array2d(dtype=scalar), leaf: int, J: wp.array2d(dtype=scalar), row: int,
-                            par: wp.array(dtype=wp.int32)): ...
-
     @wp.func_native(sn["marker_rows"])
     def marker_rows_native(sw: wp.array(dtype=D.vec3), sv: wp.array(dtype=D.vec3), x: D.vec3,
                            Lt: wp.array2d(dtype=scalar), leaf: int, J: wp.array2d(dtype=scalar), row: int,
@@ -690,10 +686,6 @@ def _build_tree(scalar, parent: tuple, leaves: tuple = ()):
         return ltdl_inplace_native(Lt)
 
     @wp.func
-    def whiten_rows3(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar), leaf: int, J: wp.array2d(dtype=scalar), row: int):
-        whiten_rows3_native(Lt, leaf, J, row, mdl.parent)
-
-    @wp.func
     def ltdl_solve(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar), x: wp.array(dtype=scalar)):
         ltdl_solve_native(Lt, x)
 
@@ -712,7 +704,7 @@ def _build_tree(scalar, parent: tuple, leaves: tuple = ()):
 
     return SimpleNamespace(**{**vars(D), "parent": parent, "ltdl_inplace": ltdl_inplace, "ltdl_solve": ltdl_solve,
                               "whiten": whiten, "unwhiten": unwhiten, "whitened_force": whitened_force,
-                              "whiten_rows3": whiten_rows3, "marker_rows": marker_rows})
+                              "marker_rows": marker_rows})
 
 
 get_tree = per_scalar(_build_tree)

@@ -15,7 +15,6 @@ Functions (``Lt`` the (n, n) factor of one trial, lower tree entries, any stride
 - ``whiten(Lt, x, out)``: out = D^1/2 L x.
 - ``unwhiten(Lt, z, out)``: out = L^-1 D^-1/2 z.
 - ``whitened_force(Lt, z, out)``: out += L^T D^1/2 z.
-- ``whiten_rows3(Lt, leaf, J, row, par)``: a marker's three Jacobian rows whitened along its path.
 - ``marker_rows(...)``: a marker's Jacobian rows built, whitened and multiplied with z, zq in one pass.
 
 The controller's support loops for the same builds are in :mod:`mdcwarp.control.native`.
@@ -25,7 +24,7 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["ancestors", "ctype", "marker_rows", "snippets", "whiten_rows3"]
+__all__ = ["ancestors", "ctype", "marker_rows", "snippets"]
 
 
 def ancestors(parent, k: int) -> list[int]:
@@ -150,54 +149,13 @@ def ltdl_inplace(parent, ctype: str, min_loads: int = 24) -> str:
     return _stages(head, steps, tail + ["return dmin;"], min_loads=min_loads)
 
 
-def whiten_rows3(parent, ctype: str, leaves) -> str:
-    """Rows row..row+2 of J (non-zero on the ancestor path of ``leaf`` only) -> D^-1/2 L^-T J^T
-    in place: one straight-line case per link in ``leaves`` (the links that carry markers), a
-    run-time walk over ``par`` (the parent array) for any other link."""
-    def jx(c, j):
-        return f"(*(T_*)(J_b + (long long)(row + {c}) * J_0 + (long long)({j}) * J_1))"
-
-    s = [f"typedef {ctype} T_;",
-         "char* Lt_b = (char*)Lt.data; const long long Lt_0 = Lt.strides[0], Lt_1 = Lt.strides[1];",
-         "char* J_b = (char*)J.data; const long long J_0 = J.strides[0], J_1 = J.strides[1];",
-         "const char* p_b = (const char*)par.data; const long long p_0 = par.strides[0];",
-         "switch (leaf) {"]
-    for leaf in sorted({int(x) for x in leaves if int(x) >= 0}):
-        path = [leaf] + ancestors(parent, leaf)
-        s.append(f"case {leaf}: {{")
-        s += [f"  T_ x{c}_{j} = {jx(c, j)};" for j in path for c in range(3)]
-        for k in path:
-            for i in ancestors(parent, k):
-                s.append(f"  {{ const T_ l = {_L(k, i)};" + "".join(f" x{c}_{i} = x{c}_{i} - l * x{c}_{k};" for c in range(3)) + " }")
-            s.append(f"  {{ const T_ sc = T_(1) / wp::sqrt({_L(k, k)});" + "".join(f" x{c}_{k} = x{c}_{k} * sc;" for c in range(3)) + " }")
-        s += [f"  {jx(c, j)} = x{c}_{j};" for j in path for c in range(3)]
-        s.append("} break;")
-    s += ["default: {",
-          "  int k = leaf;",
-          "  while (k >= 0) {",
-          f"    const T_ x0 = {jx(0, 'k')}, x1 = {jx(1, 'k')}, x2 = {jx(2, 'k')};",
-          "    int i = *(const int*)(p_b + k * p_0);",
-          "    while (i >= 0) {",
-          "      const T_ l = *(T_*)(Lt_b + k * Lt_0 + i * Lt_1);",
-          f"      {jx(0, 'i')} = {jx(0, 'i')} - l * x0; {jx(1, 'i')} = {jx(1, 'i')} - l * x1; {jx(2, 'i')} = {jx(2, 'i')} - l * x2;",
-          "      i = *(const int*)(p_b + i * p_0);",
-          "    }",
-          "    const T_ sc = T_(1) / wp::sqrt(*(T_*)(Lt_b + k * Lt_0 + k * Lt_1));",
-          f"    {jx(0, 'k')} = x0 * sc; {jx(1, 'k')} = x1 * sc; {jx(2, 'k')} = x2 * sc;",
-          "    k = *(const int*)(p_b + k * p_0);",
-          "  }",
-          "} break;",
-          "}"]
-    return "\n".join(s)
-
-
 def marker_rows(parent, ctype: str, leaves) -> str:
     """A marker's three task rows in one pass, for a marker on a link in ``leaves``: Jacobian
-    columns sv_j + sw_j x x along the path, whitened in registers (same operations as
-    whiten_rows3), stored once into rows row..row+2 of J, and their products with z and zq
-    summed along the path (leaf first) into dz/dzq[row..row+2], their squared norms into
-    nrm[row..row+2]. Returns 0 for a link without a
-    case (the caller falls back to the generic functions), 1 otherwise. Only the path entries
+    columns sv_j + sw_j x x along the path, whitened in registers (the operations of the generic
+    ``whiten_rows3``), stored once into rows row..row+2 of J, their products with z and zq summed
+    along the path (leaf first) into dz/dzq[row..row+2] and their squared norms into
+    nrm[row..row+2]. Returns 0 for a link without a case (the caller falls back to the generic
+    functions), 1 otherwise. Only the path entries
     are written: the rest of the three rows must be zero already (the controller leaves its rows
     zero after each level)."""
     def jx(c, j):
@@ -243,6 +201,5 @@ def snippets(parent, ctype: str, leaves=()) -> dict[str, str]:
     """C++ bodies of the tree functions for ``parent`` (tuple of ints), scalar ``ctype``; the
     marker-row whitening has one straight-line case per link in ``leaves``."""
     out = {f.__name__: f(parent, ctype) for f in (ltdl_inplace, ltdl_solve, whiten, unwhiten, whitened_force)}
-    out["whiten_rows3"] = whiten_rows3(parent, ctype, leaves)
     out["marker_rows"] = marker_rows(parent, ctype, leaves)
     return out
