@@ -344,6 +344,27 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 Lc[i, j] = s2 / d
 
     @wp.func
+    def gram_rhs(Rc: wp.array2d(dtype=scalar), k: int, r: int, G: wp.array2d(dtype=scalar),
+                 ea: wp.array(dtype=scalar), ep: wp.array(dtype=scalar), ya: wp.array(dtype=scalar),
+                 yp: wp.array(dtype=scalar)):
+        """G = R R^T (k x k, R = Rc[:k, :r]) and ya = R ea, yp = R ep."""
+        for i in range(k):
+            for j in range(i, k):
+                s = zero
+                for a in range(r):
+                    s += Rc[i, a] * Rc[j, a]
+                G[i, j] = s
+                G[j, i] = s
+        for i in range(k):
+            sa = zero
+            sp = zero
+            for a in range(r):
+                sa += Rc[i, a] * ea[a]
+                sp += Rc[i, a] * ep[a]
+            ya[i] = sa
+            yp[i] = sp
+
+    @wp.func
     def cho_solve(Lc: wp.array2d(dtype=scalar), k: int, x: wp.array(dtype=scalar)):
         """Solve (Lc Lc^T) y = x in place (k entries)."""
         for i in range(k):
@@ -357,6 +378,22 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             for p in range(i + 1, k):
                 s -= Lc[p, i] * x[p]
             x[i] = s / Lc[i, i]
+
+    if parent is not None:  # native builds: the small dense solves as plain C++ loops
+        @wp.func_native(native.cholesky(ctype))
+        def cholesky_native(M: wp.array2d(dtype=scalar), Lc: wp.array2d(dtype=scalar), k: int, lam2: scalar): ...
+
+        @wp.func_native(native.cho_solve(ctype))
+        def cho_solve_native(Lc: wp.array2d(dtype=scalar), k: int, x: wp.array(dtype=scalar)): ...
+
+        @wp.func_native(native.gram_rhs(ctype))
+        def gram_rhs_native(Rc: wp.array2d(dtype=scalar), k: int, r: int, G: wp.array2d(dtype=scalar),
+                            ea: wp.array(dtype=scalar), ep: wp.array(dtype=scalar), ya: wp.array(dtype=scalar),
+                            yp: wp.array(dtype=scalar)): ...
+
+        cholesky = cholesky_native  # noqa: F811
+        cho_solve = cho_solve_native  # noqa: F811
+        gram_rhs = gram_rhs_native  # noqa: F811
 
     @wp.func
     def resolve_level(mdl: ModelArrays, t: int, r: int, c: CWork, tasks: Tasks, report: int):
@@ -434,23 +471,9 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             G = c.G[t]
             E = c.E[t]
             Vm = c.V[t]
-            for i in range(k):
-                for j in range(i, k):
-                    s = zero
-                    for a in range(r):
-                        s += Rc[i, a] * Rc[j, a]
-                    G[i, j] = s
-                    G[j, i] = s
             ya = c.ya[t]
             yp = c.yp[t]
-            for i in range(k):
-                sa = zero
-                sp = zero
-                for a in range(r):
-                    sa += Rc[i, a] * c.eacc[t, a]
-                    sp += Rc[i, a] * c.epos[t, a]
-                ya[i] = sa
-                yp[i] = sp
+            gram_rhs(Rc, k, r, G, c.eacc[t], c.epos[t], ya, yp)
             cholesky(G, E, k, zero)
             cho_solve(E, k, yp)
             lam = tasks.sr_damp * ref

@@ -9,7 +9,7 @@ in flight. The dot product's rounding differs from the sequential loop (tests: 1
 
 from __future__ import annotations
 
-__all__ = ["add2_sup", "dot_sup", "mgs_rows", "proj_off", "sub_sup"]
+__all__ = ["add2_sup", "cho_solve", "cholesky", "dot_sup", "gram_rhs", "mgs_rows", "proj_off", "sub_sup"]
 
 
 def dot_sup(ctype: str) -> str:
@@ -186,5 +186,78 @@ def proj_off(ctype: str) -> str:
         "    for (int q = 0; q < 4; ++q) yi = yi - c_[q] * *(const T_*)(v_[q] + i * V_1);",
         "    *e = yi;",
         "  }",
+        "}",
+    ])
+
+
+def _mat(name: str) -> str:
+    return (f"char* {name}_b = (char*){name}.data; const long long {name}_0 = {name}.strides[0],"
+            f" {name}_1 = {name}.strides[1];")
+
+
+def _vec(name: str) -> str:
+    return f"char* {name}_b = (char*){name}.data; const long long {name}_0 = {name}.strides[0];"
+
+
+def _at(name: str, i: str, j: str) -> str:
+    return f"(*(T_*)({name}_b + (long long)({i}) * {name}_0 + (long long)({j}) * {name}_1))"
+
+
+def _at1(name: str, i: str) -> str:
+    return f"(*(T_*)({name}_b + (long long)({i}) * {name}_0))"
+
+
+def cholesky(ctype: str) -> str:
+    """Lower Cholesky factor of M + lam2 I (k x k) into Lc: the Warp ``cholesky`` as plain C++
+    (same operations, no per-access index checks)."""
+    return "\n".join([
+        f"typedef {ctype} T_;", _mat("M"), _mat("Lc"),
+        "for (int j = 0; j < k; ++j) {",
+        f"  T_ s = {_at('M', 'j', 'j')} + lam2;",
+        f"  for (int p = 0; p < j; ++p) s -= {_at('Lc', 'j', 'p')} * {_at('Lc', 'j', 'p')};",
+        "  const T_ d = wp::sqrt(wp::max(s, T_(1e-30)));",
+        f"  {_at('Lc', 'j', 'j')} = d;",
+        "  for (int i = j + 1; i < k; ++i) {",
+        f"    T_ s2 = {_at('M', 'i', 'j')};",
+        f"    for (int p = 0; p < j; ++p) s2 -= {_at('Lc', 'i', 'p')} * {_at('Lc', 'j', 'p')};",
+        f"    {_at('Lc', 'i', 'j')} = s2 / d;",
+        "  }",
+        "}",
+    ])
+
+
+def cho_solve(ctype: str) -> str:
+    """(Lc Lc^T) y = x in place (k entries): the Warp ``cho_solve`` as plain C++."""
+    return "\n".join([
+        f"typedef {ctype} T_;", _mat("Lc"), _vec("x"),
+        "for (int i = 0; i < k; ++i) {",
+        f"  T_ s = {_at1('x', 'i')};",
+        f"  for (int p = 0; p < i; ++p) s -= {_at('Lc', 'i', 'p')} * {_at1('x', 'p')};",
+        f"  {_at1('x', 'i')} = s / {_at('Lc', 'i', 'i')};",
+        "}",
+        "for (int i = k - 1; i >= 0; --i) {",
+        f"  T_ s = {_at1('x', 'i')};",
+        f"  for (int p = i + 1; p < k; ++p) s -= {_at('Lc', 'p', 'i')} * {_at1('x', 'p')};",
+        f"  {_at1('x', 'i')} = s / {_at('Lc', 'i', 'i')};",
+        "}",
+    ])
+
+
+def gram_rhs(ctype: str) -> str:
+    """G = R R^T and ya = R ea, yp = R ep (R = Rc[:k, :r]): the Warp ``gram_rhs`` as plain C++."""
+    return "\n".join([
+        f"typedef {ctype} T_;", _mat("Rc"), _mat("G"), _vec("ea"), _vec("ep"), _vec("ya"), _vec("yp"),
+        "for (int i = 0; i < k; ++i) {",
+        "  for (int j = i; j < k; ++j) {",
+        "    T_ s = T_(0);",
+        f"    for (int a = 0; a < r; ++a) s += {_at('Rc', 'i', 'a')} * {_at('Rc', 'j', 'a')};",
+        f"    {_at('G', 'i', 'j')} = s; {_at('G', 'j', 'i')} = s;",
+        "  }",
+        "}",
+        "for (int i = 0; i < k; ++i) {",
+        "  T_ sa = T_(0), sp = T_(0);",
+        f"  for (int a = 0; a < r; ++a) {{ const T_ q = {_at('Rc', 'i', 'a')};"
+        f" sa += q * {_at1('ea', 'a')}; sp += q * {_at1('ep', 'a')}; }}",
+        f"  {_at1('ya', 'i')} = sa; {_at1('yp', 'i')} = sp;",
         "}",
     ])
