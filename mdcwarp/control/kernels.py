@@ -192,20 +192,6 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                     Rk[a] = cf
 
     @wp.func
-    def path_range(mdl: ModelArrays, t: int, c: CWork, leaf: int):
-        """(lo, hi): the support positions of DoF ``leaf`` and its ancestors lie in lo..hi-1
-        (they must be in the support)."""
-        lo = int(c.nsup[t])
-        hi = int(0)
-        k = int(leaf)
-        while k >= 0:
-            pos = c.insup[t, k] - 1
-            lo = wp.min(lo, pos)
-            hi = wp.max(hi, pos + 1)
-            k = mdl.parent[k]
-        return lo, hi
-
-    @wp.func
     def proj_off(y: wp.array(dtype=scalar), V: wp.array2d(dtype=scalar), a0: int, a1: int,
                  sup: wp.array(dtype=wp.int32), k0: int, ns: int):
         """y -= V[a] (V[a] . y) for a = a0..a1-1 in turn (modified Gram-Schmidt against
@@ -251,16 +237,22 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
 
     @wp.func
     def add_path(mdl: ModelArrays, t: int, c: CWork, leaf: int):
-        """Add DoF ``leaf`` and its ancestors to the support (paths are added whole, so the walk
-        stops at the first DoF already in)."""
+        """Add DoF ``leaf`` and its ancestors to the support (those not in it yet: the support is
+        ancestor-closed, so they are the leaf end of the path). Returns (lo, hi): the path's
+        support positions lie in lo..hi-1."""
+        lo = int(c.nsup[t])
+        hi = int(0)
         j = int(leaf)
         while j >= 0:
-            if c.insup[t, j] != 0:
-                break
-            c.insup[t, j] = c.nsup[t] + 1
-            c.sup[t, c.nsup[t]] = j
-            c.nsup[t] = c.nsup[t] + 1
+            if c.insup[t, j] == 0:
+                c.insup[t, j] = c.nsup[t] + 1
+                c.sup[t, c.nsup[t]] = j
+                c.nsup[t] = c.nsup[t] + 1
+            pos = c.insup[t, j] - 1
+            lo = wp.min(lo, pos)
+            hi = wp.max(hi, pos + 1)
             j = mdl.parent[j]
+        return lo, hi
 
     @wp.func
     def project_off_basis(y: wp.array(dtype=scalar), U: wp.array2d(dtype=scalar), nb: int,
@@ -461,9 +453,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 ulo[nb0 + k] = plo
                 uhi[nb0 + k] = phi
                 Rc[k, p] = sq
-                rn[p] = zero
-                for kk in range(plo, phi):
-                    Jr[p, sup[kk]] = zero
+                rn[p] = zero  # the pivot row is not read again (the level clears its rows at the end)
                 mgs_rows(Jr, r, p, rn, Rc[k], Un, sup, plo, phi, rlo, rhi, 1)
                 k += 1
         cond = zero
@@ -547,8 +537,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                     Jr[r, k] = zero
                 Jr[r, i] = one
                 D.whiten_row1(mdl, Lt, i, Jr, r)
-                add_path(mdl, t, c, i)
-                plo, phi = path_range(mdl, t, c, i)
+                plo, phi = add_path(mdl, t, c, i)
                 c.rlo[t, r] = plo
                 c.rhi[t, r] = phi
                 c.eacc[t, r] = tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i] - dot_sup(Jr[r], c.z[t], c.sup[t], 0, c.nsup[t])

@@ -104,6 +104,77 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
         )
 
     @wp.func
+    def link_frame(mdl: ModelArrays, v: int, i: int, Rp: mat33, pp: vec3, qi: scalar):
+        """Orientation, origin [m] and motion subspace (angular sw, linear sv) of link i, from its
+        parent's orientation Rp and origin pp and its joint coordinate qi."""
+        ax = mdl.axis[i]
+        z = Rp * ax
+        o = pp + Rp * mdl.pos0[v, i]
+        Ri = Rp
+        sw = vec3(zero)
+        sv = z
+        if mdl.jtype[i] == 0:
+            Ri = Rp * rot_axis(ax, qi)
+            sw = z
+            sv = wp.cross(o, z)
+        else:
+            o = o + z * qi
+        return Ri, o, sw, sv
+
+    @wp.func
+    def link_inertia(mdl: ModelArrays, v: int, i: int, Ri: mat33, o: vec3):
+        """First moment m c [kg m] and rotational inertia about the world origin [kg m^2] of link i
+        (zero for a massless link inside a multi-DoF joint)."""
+        m = mdl.mass[v, i]
+        hh = vec3(zero)
+        Io = mat33(zero)
+        if m != zero:
+            c = o + Ri * mdl.com[v, i]
+            hh = c * m
+            Io = Ri * mdl.inertia[v, i] * wp.transpose(Ri) + skew_sq(c) * m
+        return hh, Io
+
+    @wp.func
+    def bias_acc(apw: vec3, apv: vec3, vw: vec3, vv: vec3, sw: vec3, sv: vec3, qdi: scalar):
+        """Spatial acceleration of a link with qdd = 0: the parent's plus (V x S) qd."""
+        aw = apw + wp.cross(vw, sw) * qdi
+        av = apv + (wp.cross(vw, sv) + wp.cross(vv, sw)) * qdi
+        return aw, av
+
+    @wp.func
+    def link_force(m: scalar, hh: vec3, Io: mat33, aw: vec3, av: vec3, vw: vec3, vv: vec3):
+        """Spatial force I a + V x* (I V) of a link (zero when massless)."""
+        fw = vec3(zero)
+        fv = vec3(zero)
+        if m != zero:
+            # I a  and  I V
+            nw = Io * aw + wp.cross(hh, av)
+            nf = av * m - wp.cross(hh, aw)
+            pw = Io * vw + wp.cross(hh, vv)
+            pf = vv * m - wp.cross(hh, vw)
+            # V x* (I V)
+            fw = nw + wp.cross(vw, pw) + wp.cross(vv, pf)
+            fv = nf + wp.cross(vw, pf)
+        return fw, fv
+
+    @wp.func
+    def mass_column(mdl: ModelArrays, t: int, w: Work, M: wp.array2d(dtype=scalar), i: int, cm: scalar, ch: vec3,
+                    cI: mat33, full: int):
+        """Column i of A from link i's composite inertia (mass cm, first moment ch, rotational cI):
+        the lower tree entries M[i, j] (j = i and its ancestors), and M[j, i] too when ``full``."""
+        sw = w.sw[t, i]
+        sv = w.sv[t, i]
+        Fw = cI * sw + wp.cross(ch, sv)
+        Fv = sv * cm - wp.cross(ch, sw)
+        j = int(i)
+        while j >= 0:
+            a = wp.dot(w.sw[t, j], Fw) + wp.dot(w.sv[t, j], Fv)
+            M[i, j] = a
+            if full != 0:
+                M[j, i] = a
+            j = mdl.parent[j]
+
+    @wp.func
     def forward_kinematics(mdl: ModelArrays, v: int, t: int, q: wp.array2d(dtype=scalar),
                            qd: wp.array2d(dtype=scalar), w: Work):
         """Link poses, motion subspaces, spatial velocities and inertias of trial t."""
@@ -119,33 +190,16 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
                 pp = w.p[t, par]
                 vwp = w.vw[t, par]
                 vvp = w.vv[t, par]
-            ax = mdl.axis[i]
-            z = Rp * ax
-            o = pp + Rp * mdl.pos0[v, i]
-            qi = q[t, i]
-            Ri = Rp
-            sw = vec3(zero)
-            sv = z
-            if mdl.jtype[i] == 0:
-                Ri = Rp * rot_axis(ax, qi)
-                sw = z
-                sv = wp.cross(o, z)
-            else:
-                o = o + z * qi
+            Ri, o, sw, sv = link_frame(mdl, v, i, Rp, pp, q[t, i])
             w.R[t, i] = Ri
             w.p[t, i] = o
             w.sw[t, i] = sw
             w.sv[t, i] = sv
             w.vw[t, i] = vwp + sw * qd[t, i]
             w.vv[t, i] = vvp + sv * qd[t, i]
-            m = mdl.mass[v, i]
-            if m != zero:
-                c = o + Ri * mdl.com[v, i]
-                w.h[t, i] = c * m
-                w.Io[t, i] = Ri * mdl.inertia[v, i] * wp.transpose(Ri) + skew_sq(c) * m
-            else:  # massless link inside a multi-DoF joint
-                w.h[t, i] = vec3(zero)
-                w.Io[t, i] = mat33(zero)
+            hh, Io = link_inertia(mdl, v, i, Ri, o)
+            w.h[t, i] = hh
+            w.Io[t, i] = Io
 
     @wp.func
     def rnea(mdl: ModelArrays, v: int, t: int, qd: wp.array2d(dtype=scalar), qdd: wp.array2d(dtype=scalar),
@@ -169,29 +223,13 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             sv = w.sv[t, i]
             vw = w.vw[t, i]
             vv = w.vv[t, i]
-            qdi = qd[t, i]
-            # (V x S) qd : spatial motion cross product
-            aw = apw + wp.cross(vw, sw) * qdi
-            av = apv + (wp.cross(vw, sv) + wp.cross(vv, sw)) * qdi
+            aw, av = bias_acc(apw, apv, vw, vv, sw, sv, qd[t, i])
             if use_qdd != 0:
                 aw = aw + sw * qdd[t, i]
                 av = av + sv * qdd[t, i]
             w.aw[t, i] = aw
             w.av[t, i] = av
-            m = mdl.mass[v, i]
-            fw = vec3(zero)
-            fv = vec3(zero)
-            if m != zero:
-                hh = w.h[t, i]
-                Io = w.Io[t, i]
-                # I a  and  I V
-                nw = Io * aw + wp.cross(hh, av)
-                nf = av * m - wp.cross(hh, aw)
-                pw = Io * vw + wp.cross(hh, vv)
-                pf = vv * m - wp.cross(hh, vw)
-                # V x* (I V)
-                fw = nw + wp.cross(vw, pw) + wp.cross(vv, pf)
-                fv = nf + wp.cross(vw, pf)
+            fw, fv = link_force(mdl.mass[v, i], w.h[t, i], w.Io[t, i], aw, av, vw, vv)
             w.fw[t, i] = fw
             w.fv[t, i] = fv
         for k in range(mdl.n):
@@ -220,18 +258,7 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
                 w.ch[t, par] = w.ch[t, par] + w.ch[t, i]
                 w.cI[t, par] = w.cI[t, par] + w.cI[t, i]
         for i in range(mdl.n):
-            sw = w.sw[t, i]
-            sv = w.sv[t, i]
-            hh = w.ch[t, i]
-            Fw = w.cI[t, i] * sw + wp.cross(hh, sv)
-            Fv = sv * w.cm[t, i] - wp.cross(hh, sw)
-            j = int(i)
-            while j >= 0:
-                a = wp.dot(w.sw[t, j], Fw) + wp.dot(w.sv[t, j], Fv)
-                M[i, j] = a
-                if full != 0:
-                    M[j, i] = a
-                j = mdl.parent[j]
+            mass_column(mdl, t, w, M, i, w.cm[t, i], w.ch[t, i], w.cI[t, i], full)
 
     @wp.func
     def dynamics_terms(mdl: ModelArrays, v: int, t: int, q: wp.array2d(dtype=scalar), qd: wp.array2d(dtype=scalar),
@@ -259,24 +286,11 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
                 vvp = w.vv[t, par]
                 apw = w.aw[t, par]
                 apv = w.av[t, par]
-            ax = mdl.axis[i]
-            z = Rp * ax
-            o = pp + Rp * mdl.pos0[v, i]
-            qi = q[t, i]
             qdi = qd[t, i]
-            Ri = Rp
-            sw = vec3(zero)
-            sv = z
-            if mdl.jtype[i] == 0:
-                Ri = Rp * rot_axis(ax, qi)
-                sw = z
-                sv = wp.cross(o, z)
-            else:
-                o = o + z * qi
+            Ri, o, sw, sv = link_frame(mdl, v, i, Rp, pp, q[t, i])
             vw = vwp + sw * qdi
             vv = vvp + sv * qdi
-            aw = apw + wp.cross(vw, sw) * qdi
-            av = apv + (wp.cross(vw, sv) + wp.cross(vv, sw)) * qdi
+            aw, av = bias_acc(apw, apv, vw, vv, sw, sv, qdi)
             w.R[t, i] = Ri
             w.p[t, i] = o
             w.sw[t, i] = sw
@@ -286,20 +300,8 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             w.aw[t, i] = aw
             w.av[t, i] = av
             m = mdl.mass[v, i]
-            fw = vec3(zero)
-            fv = vec3(zero)
-            hh = vec3(zero)
-            Io = mat33(zero)
-            if m != zero:
-                c = o + Ri * mdl.com[v, i]
-                hh = c * m
-                Io = Ri * mdl.inertia[v, i] * wp.transpose(Ri) + skew_sq(c) * m
-                nw = Io * aw + wp.cross(hh, av)
-                nf = av * m - wp.cross(hh, aw)
-                pw = Io * vw + wp.cross(hh, vv)
-                pf = vv * m - wp.cross(hh, vw)
-                fw = nw + wp.cross(vw, pw) + wp.cross(vv, pf)
-                fv = nf + wp.cross(vw, pf)
+            hh, Io = link_inertia(mdl, v, i, Ri, o)
+            fw, fv = link_force(m, hh, Io, aw, av, vw, vv)
             w.fw[t, i] = fw
             w.fv[t, i] = fv
             w.cm[t, i] = m
@@ -308,27 +310,19 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
         for k in range(mdl.n):
             i = mdl.n - 1 - k
             par = mdl.parent[i]
-            sw = w.sw[t, i]
-            sv = w.sv[t, i]
             fw = w.fw[t, i]
             fv = w.fv[t, i]
             cm = w.cm[t, i]
             hh = w.ch[t, i]
             cI = w.cI[t, i]
-            w.bias[t, i] = wp.dot(sw, fw) + wp.dot(sv, fv)
+            w.bias[t, i] = wp.dot(w.sw[t, i], fw) + wp.dot(w.sv[t, i], fv)
             if par >= 0:
                 w.fw[t, par] = w.fw[t, par] + fw
                 w.fv[t, par] = w.fv[t, par] + fv
                 w.cm[t, par] = w.cm[t, par] + cm
                 w.ch[t, par] = w.ch[t, par] + hh
                 w.cI[t, par] = w.cI[t, par] + cI
-            Fw = cI * sw + wp.cross(hh, sv)
-            Fv = sv * cm - wp.cross(hh, sw)
-            M[i, i] = wp.dot(sw, Fw) + wp.dot(sv, Fv)
-            j = par
-            while j >= 0:
-                M[i, j] = wp.dot(w.sw[t, j], Fw) + wp.dot(w.sv[t, j], Fv)
-                j = mdl.parent[j]
+            mass_column(mdl, t, w, M, i, cm, hh, cI, 0)
 
     @wp.func
     def crba(mdl: ModelArrays, v: int, t: int, w: Work):

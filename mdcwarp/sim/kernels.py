@@ -149,8 +149,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                         # rows, whitened, their products with the higher levels' z, zq (into eacc/epos)
                         # and their squared norms (into rn)
                         D.marker_rows(mdl, t, m, x, w, Lt, Jr, r, c.z[t], c.zq[t], c.eacc[t], c.epos[t], c.rn[t])
-                        C.add_path(mdl, t, c, mdl.marker_link[m])
-                        lo, hi = C.path_range(mdl, t, c, mdl.marker_link[m])
+                        lo, hi = C.add_path(mdl, t, c, mdl.marker_link[m])
                         for k in range(3):
                             c.rlo[t, r + k] = lo
                             c.rhi[t, r + k] = hi
