@@ -671,7 +671,7 @@ def _build_tree(scalar, parent: tuple, leaves: tuple = ()):
 
     # Throughput experiment, read when the kernels are first built: MDCWARP_MARKER_ROWS=generic
     # keeps the run-time path walks for the marker rows in an otherwise native build (sm_90:
-    # the native rows take the levels kernel from 228 registers, no spill, to 255 + 0.46 KB).
+    # the native rows take the levels kernel from 228 registers, no spill, to 255 + 0.43 KB).
     if os.environ.get("MDCWARP_MARKER_ROWS") == "generic":
         marker_rows = generic_marker_rows  # noqa: F811
 
