@@ -10,7 +10,8 @@ Prints JSON lines (one per configuration) and a table. Usage:
 on the CPU). Native kernels run as four launches per control step, generic ones fused, as in
 Reconstruction.run; ``--split`` adds the other launch mode.
 ``--stages`` adds rows ``dmc_stage`` 1/2/3: the step cut after the dynamics terms, after the
-marker levels, after posture and torque (the rest is forward dynamics, integration, recording).
+marker levels, after posture and torque (the rest is forward dynamics, integration, recording),
+and 4: the whole step without recording (its difference to ``dmc_step`` is the recording's share).
 """
 
 from __future__ import annotations
@@ -62,12 +63,14 @@ def timed(fn, repeats, device):
     return statistics.median(ts), min(ts)
 
 
-STAGES = {1: "dynamics terms (FK, RNEA, CRBA, LTDL)", 2: "+ marker levels", 3: "+ posture, torque"}
+STAGES = {1: "dynamics terms (FK, RNEA, CRBA, LTDL)", 2: "+ marker levels", 3: "+ posture, torque",
+          4: "whole step without recording"}
 
 
 def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, profile=0, split=None, kernel_code="auto"):
     """ns per trial-step of the whole step (profile 0) or of its first stages (profile 1-3: the
-    same state repeated, nothing recorded or integrated; differences place the time)."""
+    same state repeated, nothing recorded or integrated; differences place the time), or of the
+    whole step without recording (profile 4)."""
     model = build_human()
     rec = Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * T, device=device,
                          sim=SimSettings(settle=0.0, chunk=max(frames, 1), init="nominal", kernel_code=kernel_code))

@@ -271,6 +271,14 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
         velocity and inertia are used while still in registers, and w.h / w.Io are not written."""
         ident = wp.identity(n=3, dtype=scalar)
         a0 = -mdl.gravity
+        # link i-1's values stay in registers: a link whose parent is the previous one (most of
+        # them: the DoFs of one joint, the links of a limb) takes them from there, not from memory
+        Rc = ident
+        pc = vec3(zero)
+        vwc = vec3(zero)
+        vvc = vec3(zero)
+        awc = vec3(zero)
+        avc = a0
         for i in range(mdl.n):
             par = mdl.parent[i]
             Rp = ident
@@ -279,7 +287,14 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             vvp = vec3(zero)
             apw = vec3(zero)
             apv = a0
-            if par >= 0:
+            if par >= 0 and par == i - 1:
+                Rp = Rc
+                pp = pc
+                vwp = vwc
+                vvp = vvc
+                apw = awc
+                apv = avc
+            elif par >= 0:
                 Rp = w.R[t, par]
                 pp = w.p[t, par]
                 vwp = w.vw[t, par]
@@ -299,6 +314,12 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             w.vv[t, i] = vv
             w.aw[t, i] = aw
             w.av[t, i] = av
+            Rc = Ri
+            pc = o
+            vwc = vw
+            vvc = vv
+            awc = aw
+            avc = av
             m = mdl.mass[v, i]
             hh, Io = link_inertia(mdl, v, i, Ri, o)
             fw, fv = link_force(m, hh, Io, aw, av, vw, vv)
@@ -307,16 +328,34 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             w.cm[t, i] = m
             w.ch[t, i] = hh
             w.cI[t, i] = Io
+        # leaf to root: what link i+1 passes to its parent i stays in registers (carry) when
+        # that parent is i; other children add theirs in memory, read when i comes
+        cfw = vec3(zero)
+        cfv = vec3(zero)
+        ccm = zero
+        cch = vec3(zero)
+        ccI = mat33(zero)
         for k in range(mdl.n):
             i = mdl.n - 1 - k
             par = mdl.parent[i]
-            fw = w.fw[t, i]
-            fv = w.fv[t, i]
-            cm = w.cm[t, i]
-            hh = w.ch[t, i]
-            cI = w.cI[t, i]
+            fw = w.fw[t, i] + cfw
+            fv = w.fv[t, i] + cfv
+            cm = w.cm[t, i] + ccm
+            hh = w.ch[t, i] + cch
+            cI = w.cI[t, i] + ccI
             w.bias[t, i] = wp.dot(w.sw[t, i], fw) + wp.dot(w.sv[t, i], fv)
-            if par >= 0:
+            cfw = vec3(zero)
+            cfv = vec3(zero)
+            ccm = zero
+            cch = vec3(zero)
+            ccI = mat33(zero)
+            if par >= 0 and par == i - 1:
+                cfw = fw
+                cfv = fv
+                ccm = cm
+                cch = hh
+                ccI = cI
+            elif par >= 0:
                 w.fw[t, par] = w.fw[t, par] + fw
                 w.fv[t, par] = w.fv[t, par] + fv
                 w.cm[t, par] = w.cm[t, par] + cm

@@ -71,7 +71,8 @@ def _structs(scalar):
         settle_steps: int
         qd_limit: scalar  # [rad/s | m/s] |qd| above this flags the trial as diverged
         profile: int  # 0: normal. For timing only, 1/2/3 stop after the dynamics terms / the marker
-        # levels / posture and torque, with no recording and no integration (the state stays put)
+        # levels / posture and torque, with no recording and no integration (the state stays put);
+        # 4 is the whole step (integration included) without recording
 
     return SimpleNamespace(Goals=Goals, State=State, Record=Record, Params=Params)
 
@@ -231,7 +232,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         if kk >= 0 and kk % prm.spf == 0 and prm.profile == 0:
             slot = (kk / prm.spf) % rec.chunk
         refresh = int(k % prm.spf == 0)
-        if prm.profile != 0:
+        if prm.profile != 0 and prm.profile != 4:
             refresh = int(it % prm.spf == 0)
         return active, tau, slot, refresh
 
@@ -277,7 +278,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 control(mdl, v, t, d, tau, slot, 1, refresh, prm.profile, st, w, c, tasks, g, rec, gam)
                 if slot >= 0:
                     record(mdl, v, t, d, tau, slot, st, w, c, g, rec, gam)
-                if prm.profile == 0:
+                if prm.profile == 0 or prm.profile == 4:
                     advance(mdl, t, st, w, c, prm, gam)
 
     # The same step as four kernels per control step (SPLIT_KERNELS): each stage gets its own
@@ -303,7 +304,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                             prm: Params, it: int):
         t = wp.tid()
         active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
-        if active != 0 and (prm.profile == 0 or prm.profile == 3):
+        if active != 0 and (prm.profile == 0 or prm.profile >= 3):
             C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
             C.finish(mdl, t, w, c, c.tmp[t])
 
@@ -312,7 +313,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                              prm: Params, it: int):
         t = wp.tid()
         active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
-        if active != 0 and prm.profile == 0:
+        if active != 0 and (prm.profile == 0 or prm.profile == 4):
             if slot >= 0:
                 record(mdl, st.model_id[t], t, g.data_id[t], tau, slot, st, w, c, g, rec, c.tmp[t])
             advance(mdl, t, st, w, c, prm, c.tmp[t])
