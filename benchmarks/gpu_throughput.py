@@ -4,7 +4,7 @@ side by side with mujoco_warp's smooth-dynamics chain and step (same process, sa
 Prints JSON lines (one per configuration) and a table. Usage:
     python benchmarks/gpu_throughput.py [--device cuda:0] [--trials 1024 8192 32768 131072]
         [--repeats 5] [--no-mujoco-warp] [--frames 4] [--stages] [--split]
-        [--kernel-code auto|native|generic ...]
+        [--kernel-code auto|native|generic ...] [--split-mode four tail]
 
 ``--kernel-code``: the step's kernels (SimSettings.kernel_code; auto = native on a GPU, generic
 on the CPU). Native kernels run as four launches per control step, generic ones fused, as in
@@ -67,13 +67,15 @@ STAGES = {1: "dynamics terms (FK, RNEA, CRBA, LTDL)", 2: "+ marker levels", 3: "
           4: "whole step without recording"}
 
 
-def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, profile=0, split=None, kernel_code="auto"):
+def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, profile=0, split=None, kernel_code="auto",
+             split_mode="four"):
     """ns per trial-step of the whole step (profile 0) or of its first stages (profile 1-3: the
     same state repeated, nothing recorded or integrated; differences place the time), or of the
     whole step without recording (profile 4)."""
     model = build_human()
     rec = Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * T, device=device,
                          sim=SimSettings(settle=0.0, chunk=max(frames, 1), init="nominal", kernel_code=kernel_code))
+    rec.split_mode = split_mode
     wp.load_module(rec.ns.step_kernel.module, device=rec.device)
     nsteps = frames * rec.spf
     graph = None
@@ -91,6 +93,8 @@ def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, prof
     if profile:
         extra.update(stage=profile, stage_name=STAGES[profile])
     extra["split"] = bool(split)
+    if split:
+        extra["split_mode"] = split_mode
     return dict(bench="dmc_step" if profile == 0 else "dmc_stage", **extra, hierarchy=name, device=rec.device, dtype="float32", trials=T, dof=model.n,
                 markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=med / (nsteps * T),
                 min_s_per_trial_step=best / (nsteps * T), trial_steps_per_s=nsteps * T / med,
@@ -171,6 +175,8 @@ def main(argv=None):
     p.add_argument("--stages", action="store_true", help="also time the step's first stages (where the time goes)")
     p.add_argument("--split", action="store_true", help="also time the other launch mode (fused / four kernels per "
                    "control step) than the one Reconstruction.run uses for the kernels")
+    p.add_argument("--split-mode", nargs="+", default=["four"], choices=["four", "tail"],
+                   help="split kernels (Reconstruction.split_mode): four, or tail (posture to integration as one)")
     p.add_argument("--kernel-code", nargs="+", default=["auto"], choices=["auto", "native", "generic"],
                    help="tree solves of the step (SimSettings.kernel_code); several: each is timed")
     a = p.parse_args(argv)
@@ -197,14 +203,16 @@ def main(argv=None):
             if only is None or name in only:
                 for tc in a.kernel_code:
                     for bd in a.block_dim:
-                        emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, bd, kernel_code=tc))
+                        for sm in a.split_mode:
+                            emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, bd, kernel_code=tc,
+                                          split_mode=sm))
                     if a.split:  # the other mode than the one run() uses for these kernels
                         emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0],
                                       split=tc == "generic" or (tc == "auto" and str(dev) == "cpu"), kernel_code=tc))
                     if a.stages:
                         for stage in STAGES:
                             emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0], stage,
-                                          kernel_code=tc))
+                                          kernel_code=tc, split_mode=a.split_mode[0]))
     print("\nbench                        hierarchy  trials   ns/trial-step   ratio to mjw chain / step")
     for r in rows:
         if "median_s_per_trial_step" not in r:
@@ -216,6 +224,7 @@ def main(argv=None):
             rat = f"{r['median_s_per_trial_step'] / ref.get('mjw_smooth_chain', np.nan):6.2f} / " \
                   f"{r['median_s_per_trial_step'] / ref.get('mjw_step', np.nan):6.2f}"
         label = r["bench"] + (f" {r['stage']}" if "stage" in r else "") + (" split" if r.get("split") else "") + \
+            (" tail" if r.get("split_mode") == "tail" else "") + \
             (" native" if r.get("kernel_code") == "native" else "")
         print(f"{label:28s} {r.get('hierarchy', ''):9s} {r['trials']:7d} {1e9 * r['median_s_per_trial_step']:12.1f}   {rat}")
 

@@ -171,18 +171,21 @@ def test_realtime_one_trial(paper_run):
 
 
 def test_split_step_equals_fused_step():
-    """The step as four kernels per control step gives the same numbers as the fused launch."""
+    """The step as four (or three: split_mode 'tail') kernels per control step gives the same
+    numbers as the fused launch."""
     model = build_human()
     data = tai_chi(duration=1.0)
     levels = yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]
     out = []
-    for split in (False, True):
+    for split, mode in ((False, "four"), (True, "four"), (True, "tail")):
         rec = Reconstruction(model, data, [Trial(TaskSpec()), Trial(TaskSpec(levels=levels))], device="cpu",
                              dtype="float64", sim=SimSettings(settle=0.0, chunk=4))
+        rec.split_mode = mode
         rec.step(3 * rec.spf, split=split)
         out.append((rec.state.q.numpy().copy(), rec.rec.q.numpy().copy(), rec.rec.bound.numpy().copy()))
-    for a, b in zip(*out):
-        np.testing.assert_array_equal(a, b)
+    for other in out[1:]:
+        for a, b in zip(out[0], other):
+            np.testing.assert_array_equal(a, b)
     assert np.isfinite(out[0][2]).all() and np.abs(out[0][0]).max() > 0
 
 

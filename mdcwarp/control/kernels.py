@@ -264,12 +264,9 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         proj_off(y, U, k0, nb, sup, k0, ns)
 
     @wp.func
-    def jacobi_eig(G: wp.array2d(dtype=scalar), V: wp.array2d(dtype=scalar), r: int, max_sweeps: int):
-        """Cyclic Jacobi: on return diag(G) holds the eigenvalues of the symmetric r x r G, V the vectors."""
-        for i in range(r):
-            for j in range(r):
-                V[i, j] = zero
-            V[i, i] = one
+    def jacobi_eigvals(G: wp.array2d(dtype=scalar), r: int, max_sweeps: int):
+        """Cyclic Jacobi: on return diag(G) holds the eigenvalues of the symmetric r x r G
+        (eigenvectors are not formed; only the upper triangle is kept up to date)."""
         for sweep in range(max_sweeps):
             off = zero
             dia = zero
@@ -293,21 +290,14 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                         s = tt * c
                         for k in range(r):
                             if k != p and k != q:
-                                akp = G[k, p]
-                                akq = G[k, q]
-                                G[k, p] = c * akp - s * akq
-                                G[p, k] = G[k, p]
-                                G[k, q] = c * akq + s * akp
-                                G[q, k] = G[k, q]
+                                # entries (k, p), (k, q) of the symmetric matrix, held in the upper triangle
+                                akp = G[wp.min(k, p), wp.max(k, p)]
+                                akq = G[wp.min(k, q), wp.max(k, q)]
+                                G[wp.min(k, p), wp.max(k, p)] = c * akp - s * akq
+                                G[wp.min(k, q), wp.max(k, q)] = c * akq + s * akp
                         G[p, p] = app - tt * apq
                         G[q, q] = aqq + tt * apq
                         G[p, q] = zero
-                        G[q, p] = zero
-                        for k in range(r):
-                            vkp = V[k, p]
-                            vkq = V[k, q]
-                            V[k, p] = c * vkp - s * vkq
-                            V[k, q] = s * vkp + c * vkq
 
     @wp.func
     def begin(mdl: ModelArrays, t: int, c: CWork):
@@ -492,7 +482,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 for i in range(k):
                     for j in range(k):
                         E[i, j] = G[i, j]
-                jacobi_eig(E, Vm, k, 20)
+                jacobi_eigvals(E, k, 20)
                 smax = zero
                 smin = scalar(1e30)
                 for i in range(k):
@@ -627,9 +617,10 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 k += 1
             for i in range(k):
                 D.unwhiten(mdl, Lt, c.U[t, s0 + i], c.Bw[t, i])
-            for i in range(k):
-                for j in range(k):
-                    jb2 += dot_rows(c.Bw[t, i], c.Bw[t, j], n) * c.Minv[t, s0 + i, s0 + j]
+            for i in range(k):  # symmetric: the diagonal once, the pairs i < j twice
+                jb2 += dot_rows(c.Bw[t, i], c.Bw[t, i], n) * c.Minv[t, s0 + i, s0 + i]
+                for j in range(i + 1, k):
+                    jb2 += two * dot_rows(c.Bw[t, i], c.Bw[t, j], n) * c.Minv[t, s0 + i, s0 + j]
             b = b + k
         return wp.sqrt(wp.max(jb2, zero)) * wp.sqrt(c.dx2[t])
 

@@ -49,6 +49,8 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
         marker_offset: wp.array2d(dtype=vec3)  # (V, M) [m] in the link frame
         q_lower: wp.array(dtype=scalar)  # (n,)
         q_upper: wp.array(dtype=scalar)  # (n,)
+        keep: wp.array(dtype=wp.int32)  # (n,) 1 where dynamics_terms stores the link's pose and
+        # velocities (links with markers, parents other than of the next link), 0 elsewhere
         gravity: vec3  # [m/s^2], e.g. (0, 0, -9.81)
         n: int
         nmarkers: int
@@ -268,7 +270,9 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
         root-to-leaf (poses, velocities, bias accelerations, link forces, composite inertias
         seeded), one leaf-to-root (bias torques, forces and composites to the parent, then column
         i of A, whose composite is complete once every child has been added). Each link's pose,
-        velocity and inertia are used while still in registers, and w.h / w.Io are not written."""
+        velocity and inertia are used while still in registers, and w.h / w.Io are not written.
+        Poses and velocities (w.R, w.p, w.vw, w.vv, w.aw, w.av) are stored only where
+        ``mdl.keep`` is set (what the markers and the branch points need); w.sw, w.sv for all."""
         ident = wp.identity(n=3, dtype=scalar)
         a0 = -mdl.gravity
         # link i-1's values stay in registers: a link whose parent is the previous one (most of
@@ -306,14 +310,15 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             vw = vwp + sw * qdi
             vv = vvp + sv * qdi
             aw, av = bias_acc(apw, apv, vw, vv, sw, sv, qdi)
-            w.R[t, i] = Ri
-            w.p[t, i] = o
             w.sw[t, i] = sw
             w.sv[t, i] = sv
-            w.vw[t, i] = vw
-            w.vv[t, i] = vv
-            w.aw[t, i] = aw
-            w.av[t, i] = av
+            if mdl.keep[i] != 0:  # read later: by a child other than the next link, or for markers
+                w.R[t, i] = Ri
+                w.p[t, i] = o
+                w.vw[t, i] = vw
+                w.vv[t, i] = vv
+                w.aw[t, i] = aw
+                w.av[t, i] = av
             Rc = Ri
             pc = o
             vwc = vw

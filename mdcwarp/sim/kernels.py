@@ -18,13 +18,17 @@ from .._warp import per_scalar
 from ..control import kernels as CK
 from ..dynamics import kernels as DK
 
-__all__ = ["get", "STATUS_OK", "STATUS_DIVERGED", "STATUS_NAMES", "SPLIT_KERNELS"]
+__all__ = ["get", "STATUS_OK", "STATUS_DIVERGED", "STATUS_NAMES", "SPLIT_KERNELS", "TAIL_KERNELS", "SPLIT_MODES"]
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
 STATUS_NAMES = {STATUS_OK: "ok", STATUS_DIVERGED: "diverged"}
 SPLIT_KERNELS = ("split_dynamics_kernel", "split_levels_kernel", "split_finish_kernel", "split_advance_kernel")
 """The step as four kernels per control step, in launch order (``Reconstruction.step(split=True)``)."""
+TAIL_KERNELS = ("split_dynamics_kernel", "split_levels_kernel", "split_tail_kernel")
+"""The same step as three kernels: posture, torque, recording and integration in one."""
+SPLIT_MODES = {"four": SPLIT_KERNELS, "tail": TAIL_KERNELS}
+"""Split launch modes (``Reconstruction.split_mode``, environment ``MDCWARP_SPLIT_MODE``)."""
 
 def _structs(scalar):
     """Step structs of one scalar type (shared by every tree-specialised build)."""
@@ -317,6 +321,21 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             if slot >= 0:
                 record(mdl, st.model_id[t], t, g.data_id[t], tau, slot, st, w, c, g, rec, c.tmp[t])
             advance(mdl, t, st, w, c, prm, c.tmp[t])
+
+    @wp.kernel(enable_backward=False, module="unique", module_options=fast)
+    def split_tail_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
+                          prm: Params, it: int):
+        """split_finish_kernel and split_advance_kernel as one (TAIL_KERNELS): z, torque and the
+        factor are used again while cached instead of across a kernel boundary."""
+        t = wp.tid()
+        active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
+        if active != 0 and (prm.profile == 0 or prm.profile >= 3):
+            C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
+            C.finish(mdl, t, w, c, c.tmp[t])
+            if prm.profile != 3:
+                if slot >= 0:
+                    record(mdl, st.model_id[t], t, g.data_id[t], tau, slot, st, w, c, g, rec, c.tmp[t])
+                advance(mdl, t, st, w, c, prm, c.tmp[t])
 
     @wp.kernel(enable_backward=False, module="unique")
     def controller_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,

@@ -15,6 +15,7 @@ controller take over before t = 0. After that the motion comes from direct marke
 from __future__ import annotations
 
 import logging
+import os
 import time as _time
 import warnings
 from collections.abc import Callable, Sequence
@@ -231,6 +232,10 @@ class Reconstruction:
         # the native kernels run as four per step: so split, each gets its own register budget
         # (fused, their straight-line solves spill; measured on an H100, see benchmarks/)
         self.split = native and not trial_major(self.device)
+        # which split kernels (SK.SPLIT_MODES): "four" or "tail" (posture to integration in one)
+        self.split_mode = os.environ.get("MDCWARP_SPLIT_MODE", "four")
+        if self.split_mode not in SK.SPLIT_MODES:
+            raise ValueError(f"MDCWARP_SPLIT_MODE={self.split_mode!r}: use one of {sorted(SK.SPLIT_MODES)}")
         self._frame_graph = None
         dev = self.device
         m0 = self.models[0]
@@ -479,9 +484,9 @@ class Reconstruction:
                       marker_names=list(m0.marker_names), trials=self.trials, q_true=q_true, info=info, **out)
 
     def _kernels(self, split: bool | None = None) -> list:
-        """The step kernels in launch order: the four split ones, or the fused one."""
+        """The step kernels in launch order: the split ones (``split_mode``), or the fused one."""
         split = self.split if split is None else split
-        return [getattr(self.ns, k) for k in SK.SPLIT_KERNELS] if split else [self.ns.step_kernel]
+        return [getattr(self.ns, k) for k in SK.SPLIT_MODES[self.split_mode]] if split else [self.ns.step_kernel]
 
     def _advance(self, nsteps: int) -> None:
         """``nsteps`` control steps the way :meth:`run` takes them: one fused launch, or (native
@@ -507,9 +512,10 @@ class Reconstruction:
         For benchmarks and custom loops; :meth:`run` is the normal entry point.
 
         ``split`` runs each control step as four kernels (dynamics terms, task levels, posture and
-        torque, recording and integration) instead of one launch for all ``nsteps``: the same
-        arithmetic, in more launches, each kernel with its own register allocation (None: as
-        :meth:`run` does, i.e. split with the native kernels, fused with the generic ones).
+        torque, recording and integration; ``split_mode`` "tail": the last two as one) instead of
+        one launch for all ``nsteps``: the same arithmetic, in more launches, each kernel with its
+        own register allocation (None: as :meth:`run` does, i.e. split with the native kernels,
+        fused with the generic ones).
 
         ``profile`` (timing only) 1, 2 or 3 repeats the step's first stages ``nsteps`` times on the
         current state and stops after the dynamics terms (FK, RNEA, CRBA, LTDL), after the
