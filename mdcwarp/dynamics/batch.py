@@ -64,12 +64,19 @@ def upload_models(ns, models: Sequence[Model], device: str, gravity: float = 9.8
     big = np.finfo(nd).max / 4
     mdl.q_lower = wp.array(np.clip(ref.q_lower, -big, big).astype(nd), dtype=s, device=device)
     mdl.q_upper = wp.array(np.clip(ref.q_upper, -big, big).astype(nd), dtype=s, device=device)
-    keep = np.zeros(ref.n, np.int32)
-    keep[ref.marker_link[ref.marker_link >= 0].astype(int)] = 1
+    # links whose pose and velocities dynamics_terms stores: with markers, or parents of a
+    # link other than the next one (the next link takes them from registers)
+    branch = np.zeros(ref.n, np.int32)
     for i in range(1, ref.n):
         if ref.dof_parent[i] >= 0 and ref.dof_parent[i] != i - 1:
-            keep[ref.dof_parent[i]] = 1
+            branch[ref.dof_parent[i]] = 1
+    keep = branch.copy()
+    keep[ref.marker_link[ref.marker_link >= 0].astype(int)] = 1
     mdl.keep = wp.array(keep, dtype=wp.int32, device=device)
+    massive = (np.stack([m.link_mass for m in models]) != 0).any(axis=0) | \
+        (np.stack([m.link_inertia for m in models]) != 0).any(axis=(0, 2, 3))
+    body = branch | massive.astype(np.int32)
+    mdl.body = wp.array(body, dtype=wp.int32, device=device)
     mdl.gravity = ns.vec3(0.0, 0.0, -float(gravity))
     mdl.n = ref.n
     mdl.nmarkers = nm

@@ -51,6 +51,8 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
         q_upper: wp.array(dtype=scalar)  # (n,)
         keep: wp.array(dtype=wp.int32)  # (n,) 1 where dynamics_terms stores the link's pose and
         # velocities (links with markers, parents other than of the next link), 0 elsewhere
+        body: wp.array(dtype=wp.int32)  # (n,) 1 where the link has mass (any variant) or is such a
+        # parent: its own spatial force and inertia are stored; 0: massless, they are zero
         gravity: vec3  # [m/s^2], e.g. (0, 0, -9.81)
         n: int
         nmarkers: int
@@ -272,7 +274,8 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
         i of A, whose composite is complete once every child has been added). Each link's pose,
         velocity and inertia are used while still in registers, and w.h / w.Io are not written.
         Poses and velocities (w.R, w.p, w.vw, w.vv, w.aw, w.av) are stored only where
-        ``mdl.keep`` is set (what the markers and the branch points need); w.sw, w.sv for all."""
+        ``mdl.keep`` is set (what the markers and the branch points need); w.sw, w.sv for all.
+        Massless links (``mdl.body`` 0) skip their inertia and force, which are zero."""
         ident = wp.identity(n=3, dtype=scalar)
         a0 = -mdl.gravity
         # link i-1's values stay in registers: a link whose parent is the previous one (most of
@@ -325,14 +328,15 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             vvc = vv
             awc = aw
             avc = av
-            m = mdl.mass[v, i]
-            hh, Io = link_inertia(mdl, v, i, Ri, o)
-            fw, fv = link_force(m, hh, Io, aw, av, vw, vv)
-            w.fw[t, i] = fw
-            w.fv[t, i] = fv
-            w.cm[t, i] = m
-            w.ch[t, i] = hh
-            w.cI[t, i] = Io
+            if mdl.body[i] != 0:  # massless links (the inner DoFs of a joint) add nothing
+                m = mdl.mass[v, i]
+                hh, Io = link_inertia(mdl, v, i, Ri, o)
+                fw, fv = link_force(m, hh, Io, aw, av, vw, vv)
+                w.fw[t, i] = fw
+                w.fv[t, i] = fv
+                w.cm[t, i] = m
+                w.ch[t, i] = hh
+                w.cI[t, i] = Io
         # leaf to root: what link i+1 passes to its parent i stays in registers (carry) when
         # that parent is i; other children add theirs in memory, read when i comes
         cfw = vec3(zero)
@@ -343,11 +347,17 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
         for k in range(mdl.n):
             i = mdl.n - 1 - k
             par = mdl.parent[i]
-            fw = w.fw[t, i] + cfw
-            fv = w.fv[t, i] + cfv
-            cm = w.cm[t, i] + ccm
-            hh = w.ch[t, i] + cch
-            cI = w.cI[t, i] + ccI
+            fw = cfw
+            fv = cfv
+            cm = ccm
+            hh = cch
+            cI = ccI
+            if mdl.body[i] != 0:
+                fw = w.fw[t, i] + cfw
+                fv = w.fv[t, i] + cfv
+                cm = w.cm[t, i] + ccm
+                hh = w.ch[t, i] + cch
+                cI = w.cI[t, i] + ccI
             w.bias[t, i] = wp.dot(w.sw[t, i], fw) + wp.dot(w.sv[t, i], fv)
             cfw = vec3(zero)
             cfv = vec3(zero)
