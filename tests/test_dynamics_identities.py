@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
+import warp as wp
 
-from mdcwarp.dynamics import Dynamics
+from mdcwarp.dynamics import Dynamics, alloc
 from mdcwarp.model import build_human
 
 
@@ -80,3 +81,26 @@ def test_energy_drift_first_order_and_small():
     d2 = _energy_drift(5e-4)
     assert d1 < 0.01, f"energy drift {d1:.2%} over 2 s at 1 ms"
     assert 1.5 < d1 / d2 < 3.0, f"halving the step divided the drift by {d1 / d2:.2f}, not about 2"
+
+
+@pytest.mark.parametrize("pad", ["0", "32"])
+def test_trial_minor_layout_indexes_like_trial_major(monkeypatch, pad):
+    """The GPU layout (trial index fastest, rows padded by MDCWARP_TRIAL_PAD) built on the CPU:
+    a kernel writing a[t, i, j] and the host copy see the same array as the trial-major one."""
+    monkeypatch.setenv("MDCWARP_TRIAL_PAD", pad)
+    out = {}
+    for layout in ("trial_major", "trial_minor"):
+        a = alloc((37, 3, 5), wp.float32, "cpu", layout=layout)
+        wp.launch(_fill_index, dim=37, inputs=[a], device="cpu")
+        out[layout] = a.numpy()
+    assert out["trial_minor"].shape == (37, 3, 5)
+    np.testing.assert_array_equal(out["trial_minor"], out["trial_major"])
+    assert out["trial_major"][36, 2, 4] == 36 * 100 + 2 * 10 + 4
+
+
+@wp.kernel
+def _fill_index(a: wp.array3d(dtype=wp.float32)):
+    t = wp.tid()
+    for i in range(a.shape[1]):
+        for j in range(a.shape[2]):
+            a[t, i, j] = float(t * 100 + i * 10 + j)

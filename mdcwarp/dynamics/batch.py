@@ -8,6 +8,7 @@ are numpy arrays with the trial axis first; SI units throughout.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 
 import numpy as np
@@ -29,18 +30,32 @@ def check_same_topology(models: Sequence[Model]) -> None:
             raise ValueError(f"model variant {i} has a different marker set from variant 0: a batch shares one marker set")
 
 
-def alloc(shape: tuple, dtype, device: str, fill=None) -> wp.array:
+def alloc(shape: tuple, dtype, device: str, fill=None, layout: str | None = None) -> wp.array:
     """Array of ``shape`` (trial axis first). On a GPU it is stored trial-minor and returned as a
-    transposed view, so kernels index ``a[t, ...]`` either way."""
-    if trial_major(device) or len(shape) == 1:
+    transposed view, so kernels index ``a[t, ...]`` either way. ``layout`` ('trial_major' or
+    'trial_minor') overrides the device's choice (tests).
+
+    Trial-minor rows hold T + pad entries (``trial_pad``): with T a power of two the rows would
+    be a power of two apart, so one thread's entries would all fall in the same cache sets."""
+    major = trial_major(device) if layout is None else layout == "trial_major"
+    if major or len(shape) == 1:
         a = wp.zeros(shape, dtype=dtype, device=device)
     else:
-        nd = len(shape)
-        base = wp.zeros(tuple(shape[1:]) + (shape[0],), dtype=dtype, device=device)
+        nd, T = len(shape), shape[0]
+        base = wp.zeros(tuple(shape[1:]) + (T + trial_pad(T),), dtype=dtype, device=device)
+        base = base[(slice(None),) * (nd - 1) + (slice(0, T),)]
         a = base.transpose((nd - 1,) + tuple(range(nd - 1)))
     if fill is not None:
         a.fill_(fill)
     return a
+
+
+def trial_pad(T: int) -> int:
+    """Unused trials at the end of each trial-minor row: ``MDCWARP_TRIAL_PAD`` (default 0)."""
+    pad = int(os.environ.get("MDCWARP_TRIAL_PAD", "0"))
+    if pad < 0:
+        raise ValueError(f"MDCWARP_TRIAL_PAD={pad}: use a count of trials >= 0 (e.g. 32)")
+    return pad
 
 
 def upload_models(ns, models: Sequence[Model], device: str, gravity: float = 9.81):
