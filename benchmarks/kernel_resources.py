@@ -22,7 +22,7 @@ from mdcwarp.model import build_human
 from mdcwarp.sim import kernels as SK
 from mdcwarp.sim.reconstruct import native_key
 
-KERNELS = ("step_kernel",) + SK.SPLIT_KERNELS
+KERNELS = ("step_kernel",) + SK.SPLIT_KERNELS + ("split_tail_kernel",)
 EIATTR_REGCOUNT, EIATTR_FRAME_SIZE, EIATTR_MIN_STACK_SIZE, EIATTR_MAX_STACK_SIZE = 0x2F, 0x11, 0x12, 0x23
 
 
