@@ -496,10 +496,11 @@ class Reconstruction:
             return
         reps, rest = divmod(int(nsteps), self.spf)
         if reps and not trial_major(self.device):
-            if getattr(self, "_frame_graph", None) is None:
+            if getattr(self, "_frame_graph", None) is None or self._frame_graph_mode != self.split_mode:
                 with wp.ScopedCapture(device=self.device) as cap:
                     self.step(self.spf, split=True)
                 self._frame_graph = cap.graph
+                self._frame_graph_mode = self.split_mode  # a later change of split_mode captures anew
             for _ in range(reps):
                 wp.capture_launch(self._frame_graph)
         elif reps:
