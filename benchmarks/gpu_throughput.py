@@ -6,9 +6,9 @@ Prints JSON lines (one per configuration) and a table. Usage:
         [--repeats 5] [--no-mujoco-warp] [--frames 4] [--stages] [--split]
         [--kernel-code auto|native|generic ...] [--split-mode four tail]
 
-``--kernel-code``: the step's kernels (SimSettings.kernel_code; auto = native on a GPU, generic
-on the CPU). Native kernels run as four launches per control step, generic ones fused, as in
-Reconstruction.run; ``--split`` adds the other launch mode.
+``--kernel-code``: the step's kernels (SimSettings.kernel_code; auto = native). On a GPU native
+kernels run as four launches per control step (``--split-mode tail``: three), generic ones
+fused, as in Reconstruction.run (on the CPU both fused); ``--split`` adds the other launch mode.
 ``--stages`` adds rows ``dmc_stage`` 1/2/3: the step cut after the dynamics terms, after the
 marker levels, after posture and torque (the rest is forward dynamics, integration, recording),
 and 4: the whole step without recording (its difference to ``dmc_step`` is the recording's share).
@@ -26,7 +26,7 @@ import numpy as np
 import warp as wp
 import yaml
 
-from mdcwarp._warp import init, resolve_device
+from mdcwarp._warp import init, resolve_device, trial_major
 from mdcwarp.control import PAPER_LEVELS, TaskSpec
 from mdcwarp.data import tai_chi
 from mdcwarp.dynamics import Dynamics, alloc
@@ -208,7 +208,7 @@ def main(argv=None):
                                           split_mode=sm))
                     if a.split:  # the other mode than the one run() uses for these kernels
                         emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0],
-                                      split=tc == "generic" or (tc == "auto" and str(dev) == "cpu"), kernel_code=tc))
+                                      split=not (tc != "generic" and not trial_major(dev)), kernel_code=tc))
                     if a.stages:
                         for stage in STAGES:
                             emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0], stage,

@@ -74,7 +74,8 @@ class SimSettings:
             step, replayed from a CUDA graph); 'generic' walks the parent array at run time in one
             fused kernel (one build for every skeleton). 'auto' = 'native'. Same results to
             rounding (tests: 1e-9 in float64). Measured (paper subsets, float32): H100 at 32k
-            trials 58 vs 83 ns per trial-step, 2-core CPU at 1k trials 15 vs 25 us.
+            trials 41 ns per trial-step native (generic: 83, measured with older kernels),
+            2-core CPU at 1k trials 12.9 vs 22.2 us.
     """
 
     dt: float = 1e-3
