@@ -4,7 +4,7 @@ side by side with mujoco_warp's smooth-dynamics chain and step (same process, sa
 Prints JSON lines (one per configuration) and a table. Usage:
     python benchmarks/gpu_throughput.py [--device cuda:0] [--trials 1024 8192 32768 131072]
         [--repeats 5] [--no-mujoco-warp] [--frames 4] [--stages] [--split]
-        [--kernel-code auto|native|generic ...] [--split-mode four tail]
+        [--kernel-code auto|native|generic ...] [--split-mode four tail] [--instances 3]
 
 ``--kernel-code``: the step's kernels (SimSettings.kernel_code; auto = native). On a GPU native
 kernels run as four launches per control step (``--split-mode tail``: three), generic ones
@@ -177,6 +177,9 @@ def main(argv=None):
                    "control step) than the one Reconstruction.run uses for the kernels")
     p.add_argument("--split-mode", nargs="+", default=["four"], choices=["four", "tail"],
                    help="split kernels (Reconstruction.split_mode): four, or tail (posture to integration as one)")
+    p.add_argument("--instances", type=int, default=1,
+                   help="separate Reconstructions per step configuration, interleaved across split modes "
+                        "(the spread between instances, beside the repeats within one)")
     p.add_argument("--kernel-code", nargs="+", default=["auto"], choices=["auto", "native", "generic"],
                    help="tree solves of the step (SimSettings.kernel_code); several: each is timed")
     a = p.parse_args(argv)
@@ -203,9 +206,11 @@ def main(argv=None):
             if only is None or name in only:
                 for tc in a.kernel_code:
                     for bd in a.block_dim:
-                        for sm in a.split_mode:
-                            emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, bd, kernel_code=tc,
-                                          split_mode=sm))
+                        for inst in range(a.instances):
+                            for sm in a.split_mode:
+                                r = dmc_step(dev, T, levels, name, a.repeats, a.frames, data, bd, kernel_code=tc,
+                                             split_mode=sm)
+                                emit(dict(r, instance=inst) if a.instances > 1 else r)
                     if a.split:  # the other mode than the one run() uses for these kernels
                         emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0],
                                       split=not (tc != "generic" and not trial_major(dev)), kernel_code=tc))
@@ -226,7 +231,17 @@ def main(argv=None):
         label = r["bench"] + (f" {r['stage']}" if "stage" in r else "") + (" split" if r.get("split") else "") + \
             (" tail" if r.get("split_mode") == "tail" else "") + \
             (" native" if r.get("kernel_code") == "native" else "")
+        label += f" #{r['instance']}" if "instance" in r else ""
         print(f"{label:28s} {r.get('hierarchy', ''):9s} {r['trials']:7d} {1e9 * r['median_s_per_trial_step']:12.1f}   {rat}")
+    groups = {}
+    for r in rows:
+        if "instance" in r:
+            key = (r["hierarchy"], r["trials"], r["kernel_code"], r.get("split_mode", "fused"), r["block_dim"])
+            groups.setdefault(key, []).append(1e9 * r["median_s_per_trial_step"])
+    if groups:
+        print("\nover instances: hierarchy trials kernel_code split_mode block_dim  median  (min - max) ns/trial-step")
+        for key, v in groups.items():
+            print(" ".join(map(str, key)), f" {statistics.median(v):.1f}  ({min(v):.1f} - {max(v):.1f})")
 
 
 if __name__ == "__main__":
