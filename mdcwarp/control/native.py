@@ -9,6 +9,8 @@ in flight. The dot product's rounding differs from the sequential loop (tests: 1
 
 from __future__ import annotations
 
+from ..dynamics.treecode import array_ptr
+
 __all__ = ["add2_sup", "cho_solve", "cholesky", "dot_sup", "gram_rhs", "mgs_rows", "proj_off", "sub_sup"]
 
 
@@ -17,9 +19,9 @@ def dot_sup(ctype: str) -> str:
     four pairs of loads are in flight at once."""
     return "\n".join([
         f"typedef {ctype} T_;",
-        "const char* a_b = (const char*)a.data; const long long a_0 = a.strides[0];",
-        "const char* b_b = (const char*)b.data; const long long b_0 = b.strides[0];",
-        "const char* s_b = (const char*)sup.data; const long long s_0 = sup.strides[0];",
+        array_ptr("a", const=True),
+        array_ptr("b", const=True),
+        array_ptr("sup", alias="s", const=True),
         "T_ s0 = T_(0), s1 = T_(0), s2 = T_(0), s3 = T_(0);",
         "int k = k0;",
         "for (; k + 4 <= ns; k += 4) {",
@@ -40,9 +42,9 @@ def sub_sup(ctype: str) -> str:
     """y -= cf x over the support entries k0..ns-1, four at a time (loads first, then stores)."""
     return "\n".join([
         f"typedef {ctype} T_;",
-        "char* y_b = (char*)y.data; const long long y_0 = y.strides[0];",
-        "const char* x_b = (const char*)x.data; const long long x_0 = x.strides[0];",
-        "const char* s_b = (const char*)sup.data; const long long s_0 = sup.strides[0];",
+        array_ptr("y"),
+        array_ptr("x", const=True),
+        array_ptr("sup", alias="s", const=True),
         "int k = k0;",
         "for (; k + 4 <= ns; k += 4) {",
         "  const int i0 = *(const int*)(s_b + (long long)k * s_0), i1 = *(const int*)(s_b + (long long)(k + 1) * s_0);",
@@ -62,10 +64,10 @@ def add2_sup(ctype: str) -> str:
     """y1 += c1 x and y2 += c2 x over the support entries k0..ns-1, four at a time (x read once)."""
     return "\n".join([
         f"typedef {ctype} T_;",
-        "char* a_b = (char*)y1.data; const long long a_0 = y1.strides[0];",
-        "char* b_b = (char*)y2.data; const long long b_0 = y2.strides[0];",
-        "const char* x_b = (const char*)x.data; const long long x_0 = x.strides[0];",
-        "const char* s_b = (const char*)sup.data; const long long s_0 = sup.strides[0];",
+        array_ptr("y1", alias="a"),
+        array_ptr("y2", alias="b"),
+        array_ptr("x", const=True),
+        array_ptr("sup", alias="s", const=True),
         "int k = k0;",
         "for (; k + 4 <= ns; k += 4) {",
         "  int i[4]; T_ xv[4], av[4], bv[4];",
@@ -124,13 +126,13 @@ def mgs_rows(ctype: str) -> str:
                 f" if (ulo < *l) *l = ulo; if (uhi > *h) *h = uhi; }}"]
 
     lines = [f"typedef {ctype} T_;",
-             "char* J_b = (char*)J.data; const long long J_0 = J.strides[0], J_1 = J.strides[1];",
-             "char* rn_b = (char*)rn.data; const long long rn_0 = rn.strides[0];",
-             "char* R_b = (char*)Rk.data; const long long R_0 = Rk.strides[0];",
-             "char* lo_b = (char*)lo.data; const long long lo_0 = lo.strides[0];",
-             "char* hi_b = (char*)hi.data; const long long hi_0 = hi.strides[0];",
-             "const char* u_b = (const char*)u.data; const long long u_0 = u.strides[0];",
-             "const char* s_b = (const char*)sup.data; const long long s_0 = sup.strides[0];",
+             array_ptr("J", 2),
+             array_ptr("rn"),
+             array_ptr("Rk", alias="R"),
+             array_ptr("lo"),
+             array_ptr("hi"),
+             array_ptr("u", const=True),
+             array_ptr("sup", alias="s", const=True),
              "int a = 0;",
              "while (true) {",
              "  int ra = -1, rb = -1, a0 = 0, a1 = 0, b0 = 0, b1 = 0;",
@@ -166,9 +168,9 @@ def proj_off(ctype: str) -> str:
     dot products share the loads of y, so their load chains overlap."""
     return "\n".join([
         f"typedef {ctype} T_;",
-        "char* y_b = (char*)y.data; const long long y_0 = y.strides[0];",
-        "const char* V_b = (const char*)V.data; const long long V_0 = V.strides[0], V_1 = V.strides[1];",
-        "const char* s_b = (const char*)sup.data; const long long s_0 = sup.strides[0];",
+        array_ptr("y"),
+        array_ptr("V", 2, const=True),
+        array_ptr("sup", alias="s", const=True),
         "for (int a = a0; a < a1; a += 4) {",
         "  const int m = (a1 - a < 4) ? (a1 - a) : 4;",
         "  const char* v_[4]; for (int q = 0; q < 4; ++q) v_[q] = V_b + (long long)(a + (q < m ? q : 0)) * V_0;",
@@ -190,15 +192,6 @@ def proj_off(ctype: str) -> str:
     ])
 
 
-def _mat(name: str) -> str:
-    return (f"char* {name}_b = (char*){name}.data; const long long {name}_0 = {name}.strides[0],"
-            f" {name}_1 = {name}.strides[1];")
-
-
-def _vec(name: str) -> str:
-    return f"char* {name}_b = (char*){name}.data; const long long {name}_0 = {name}.strides[0];"
-
-
 def _at(name: str, i: str, j: str) -> str:
     return f"(*(T_*)({name}_b + (long long)({i}) * {name}_0 + (long long)({j}) * {name}_1))"
 
@@ -211,7 +204,7 @@ def cholesky(ctype: str) -> str:
     """Lower Cholesky factor of M + lam2 I (k x k) into Lc: the Warp ``cholesky`` as plain C++
     (same operations, no per-access index checks)."""
     return "\n".join([
-        f"typedef {ctype} T_;", _mat("M"), _mat("Lc"),
+        f"typedef {ctype} T_;", array_ptr("M", 2), array_ptr("Lc", 2),
         "for (int j = 0; j < k; ++j) {",
         f"  T_ s = {_at('M', 'j', 'j')} + lam2;",
         f"  for (int p = 0; p < j; ++p) s -= {_at('Lc', 'j', 'p')} * {_at('Lc', 'j', 'p')};",
@@ -229,7 +222,7 @@ def cholesky(ctype: str) -> str:
 def cho_solve(ctype: str) -> str:
     """(Lc Lc^T) y = x in place (k entries): the Warp ``cho_solve`` as plain C++."""
     return "\n".join([
-        f"typedef {ctype} T_;", _mat("Lc"), _vec("x"),
+        f"typedef {ctype} T_;", array_ptr("Lc", 2), array_ptr("x"),
         "for (int i = 0; i < k; ++i) {",
         f"  T_ s = {_at1('x', 'i')};",
         f"  for (int p = 0; p < i; ++p) s -= {_at('Lc', 'i', 'p')} * {_at1('x', 'p')};",
@@ -246,7 +239,7 @@ def cho_solve(ctype: str) -> str:
 def gram_rhs(ctype: str) -> str:
     """G = R R^T and ya = R ea, yp = R ep (R = Rc[:k, :r]): the Warp ``gram_rhs`` as plain C++."""
     return "\n".join([
-        f"typedef {ctype} T_;", _mat("Rc"), _mat("G"), _vec("ea"), _vec("ep"), _vec("ya"), _vec("yp"),
+        f"typedef {ctype} T_;", array_ptr("Rc", 2), array_ptr("G", 2), array_ptr("ea"), array_ptr("ep"), array_ptr("ya"), array_ptr("yp"),
         "for (int i = 0; i < k; ++i) {",
         "  for (int j = i; j < k; ++j) {",
         "    T_ s = T_(0);",

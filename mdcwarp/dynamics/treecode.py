@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["ancestors", "ctype", "marker_rows", "snippets"]
+__all__ = ["ancestors", "array_ptr", "ctype", "marker_rows", "snippets"]
 
 
 def ancestors(parent, k: int) -> list[int]:
@@ -36,12 +36,17 @@ def ancestors(parent, k: int) -> list[int]:
     return out
 
 
+def array_ptr(name: str, dims: int = 1, alias: str | None = None, const: bool = False) -> str:
+    """C++ line that opens the Warp array argument ``name`` for byte addressing: its data
+    pointer ``{alias}_b`` and byte strides ``{alias}_0`` (and ``{alias}_1`` for dims 2)."""
+    a = alias or name
+    c = "const " if const else ""
+    strides = ", ".join(f"{a}_{d} = {name}.strides[{d}]" for d in range(dims))
+    return f"{c}char* {a}_b = ({c}char*){name}.data; const long long {strides};"
+
+
 def _prelude(ctype: str, vecs=()) -> list[str]:
-    lines = [f"typedef {ctype} T_;",
-             "char* Lt_b = (char*)Lt.data; const long long Lt_0 = Lt.strides[0], Lt_1 = Lt.strides[1];"]
-    for v in vecs:
-        lines.append(f"char* {v}_b = (char*){v}.data; const long long {v}_0 = {v}.strides[0];")
-    return lines
+    return [f"typedef {ctype} T_;", array_ptr("Lt", 2)] + [array_ptr(v) for v in vecs]
 
 
 def _L(i: int, j: int) -> str:
@@ -161,11 +166,8 @@ def marker_rows(parent, ctype: str, leaves) -> str:
     def jx(c, j):
         return f"(*(T_*)(J_b + (long long)(row + {c}) * J_0 + {j}LL * J_1))"
 
-    s = [f"typedef {ctype} T_;", "typedef wp::vec_t<3, T_> V3_;",
-         "char* Lt_b = (char*)Lt.data; const long long Lt_0 = Lt.strides[0], Lt_1 = Lt.strides[1];",
-         "char* J_b = (char*)J.data; const long long J_0 = J.strides[0], J_1 = J.strides[1];"]
-    s += [f"char* {v}_b = (char*){v}.data; const long long {v}_0 = {v}.strides[0];"
-          for v in ("sw", "sv", "z", "zq", "dz", "dzq", "nrm")]
+    s = [f"typedef {ctype} T_;", "typedef wp::vec_t<3, T_> V3_;", array_ptr("Lt", 2), array_ptr("J", 2)]
+    s += [array_ptr(v) for v in ("sw", "sv", "z", "zq", "dz", "dzq", "nrm")]
     s.append("switch (leaf) {")
     for leaf in sorted({int(x) for x in leaves if int(x) >= 0}):
         path = [leaf] + ancestors(parent, leaf)
