@@ -29,7 +29,7 @@ def warm_kernels(dtype: str = "float32", device: str = "auto", model=None, kerne
             wp.load_module(DK.get(s).kinematics_kernel.module, device=d)
             for key in keys:
                 K = SK.get(s, *key)
-                names = ("step_kernel",) + (SK.SPLIT_KERNELS if key and d.startswith("cuda") else ())
+                names = ("step_kernel",) + (SK.SPLIT_MODES[SK.split_mode()] if key and d.startswith("cuda") else ())
                 for name in names:
                     wp.load_module(getattr(K, name).module, device=d)
     return time.perf_counter() - t0

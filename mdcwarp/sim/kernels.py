@@ -18,7 +18,8 @@ from .._warp import per_scalar
 from ..control import kernels as CK
 from ..dynamics import kernels as DK
 
-__all__ = ["get", "STATUS_OK", "STATUS_DIVERGED", "STATUS_NAMES", "SPLIT_KERNELS", "TAIL_KERNELS", "SPLIT_MODES"]
+__all__ = ["get", "STATUS_OK", "STATUS_DIVERGED", "STATUS_NAMES", "SPLIT_KERNELS", "TAIL_KERNELS", "SPLIT_MODES",
+           "split_mode"]
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -29,6 +30,14 @@ TAIL_KERNELS = ("split_dynamics_kernel", "split_levels_kernel", "split_tail_kern
 """The same step as three kernels: posture, torque, recording and integration in one."""
 SPLIT_MODES = {"four": SPLIT_KERNELS, "tail": TAIL_KERNELS}
 """Split launch modes (``Reconstruction.split_mode``, environment ``MDCWARP_SPLIT_MODE``)."""
+
+
+def split_mode() -> str:
+    """The split launch mode set by ``MDCWARP_SPLIT_MODE`` (default "four"), checked."""
+    mode = os.environ.get("MDCWARP_SPLIT_MODE", "four")
+    if mode not in SPLIT_MODES:
+        raise ValueError(f"MDCWARP_SPLIT_MODE={mode!r}: use one of {sorted(SPLIT_MODES)}")
+    return mode
 
 def _structs(scalar):
     """Step structs of one scalar type (shared by every tree-specialised build)."""

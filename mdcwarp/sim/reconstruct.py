@@ -15,7 +15,6 @@ controller take over before t = 0. After that the motion comes from direct marke
 from __future__ import annotations
 
 import logging
-import os
 import time as _time
 import warnings
 from collections.abc import Callable, Sequence
@@ -234,10 +233,8 @@ class Reconstruction:
         # (fused, their straight-line solves spill; measured on an H100, see benchmarks/)
         self.split = native and not trial_major(self.device)
         # which split kernels (SK.SPLIT_MODES): "four" or "tail" (posture to integration in one)
-        self.split_mode = os.environ.get("MDCWARP_SPLIT_MODE", "four")
-        if self.split_mode not in SK.SPLIT_MODES:
-            raise ValueError(f"MDCWARP_SPLIT_MODE={self.split_mode!r}: use one of {sorted(SK.SPLIT_MODES)}")
-        self._frame_graph = None
+        self.split_mode = SK.split_mode()
+        self._frame_graphs = {}  # split mode -> CUDA graph of one capture frame
         dev = self.device
         m0 = self.models[0]
         T = len(self.trials)
@@ -497,13 +494,13 @@ class Reconstruction:
             return
         reps, rest = divmod(int(nsteps), self.spf)
         if reps and not trial_major(self.device):
-            if getattr(self, "_frame_graph", None) is None or self._frame_graph_mode != self.split_mode:
+            graph = self._frame_graphs.get(self.split_mode)
+            if graph is None:
                 with wp.ScopedCapture(device=self.device) as cap:
                     self.step(self.spf, split=True)
-                self._frame_graph = cap.graph
-                self._frame_graph_mode = self.split_mode  # a later change of split_mode captures anew
+                graph = self._frame_graphs[self.split_mode] = cap.graph
             for _ in range(reps):
-                wp.capture_launch(self._frame_graph)
+                wp.capture_launch(graph)
         elif reps:
             self.step(reps * self.spf, split=True)
         if rest:
