@@ -431,21 +431,20 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                     p = a
             if p < 0 or nb0 + k >= ns:  # no row left above the cut, or the support is spanned
                 break
-            if p >= 0 and nb0 + k < n:
-                plo = rlo[p]
-                phi = rhi[p]
-                sq = wp.sqrt(dot_sup(Jr[p], Jr[p], sup, plo, phi))  # exact norm of the pivot (rn is downdated)
-                Un = U[nb0 + k]
-                for i in range(n):  # every entry (the consumers read all n): zero outside the row's range
-                    Un[i] = zero
-                for kk in range(plo, phi):
-                    Un[sup[kk]] = Jr[p, sup[kk]] / sq
-                ulo[nb0 + k] = plo
-                uhi[nb0 + k] = phi
-                Rc[k, p] = sq
-                rn[p] = zero  # the pivot row is not read again (the level clears its rows at the end)
-                mgs_rows(Jr, r, p, rn, Rc[k], Un, sup, plo, phi, rlo, rhi, 1)
-                k += 1
+            plo = rlo[p]
+            phi = rhi[p]
+            sq = wp.sqrt(dot_sup(Jr[p], Jr[p], sup, plo, phi))  # exact norm of the pivot (rn is downdated)
+            Un = U[nb0 + k]
+            for i in range(n):  # every entry (the consumers read all n): zero outside the row's range
+                Un[i] = zero
+            for kk in range(plo, phi):
+                Un[sup[kk]] = Jr[p, sup[kk]] / sq
+            ulo[nb0 + k] = plo
+            uhi[nb0 + k] = phi
+            Rc[k, p] = sq
+            rn[p] = zero  # the pivot row is not read again (the level clears its rows at the end)
+            mgs_rows(Jr, r, p, rn, Rc[k], Un, sup, plo, phi, rlo, rhi, 1)
+            k += 1
         cond = zero
         if k > 0:
             G = c.G[t]
