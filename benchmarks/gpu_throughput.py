@@ -213,7 +213,7 @@ def main(argv=None):
                                 emit(dict(r, instance=inst) if a.instances > 1 else r)
                     if a.split:  # the other mode than the one run() uses for these kernels
                         emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0],
-                                      split=not (tc != "generic" and not trial_major(dev)), kernel_code=tc))
+                                      split=tc == "generic" or trial_major(dev), kernel_code=tc))
                     if a.stages:
                         for stage in STAGES:
                             emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0], stage,
