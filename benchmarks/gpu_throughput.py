@@ -9,9 +9,11 @@ Prints JSON lines (one per configuration) and a table. Usage:
 ``--kernel-code``: the step's kernels (SimSettings.kernel_code; auto = native). On a GPU native
 kernels run as four launches per control step (``--split-mode tail``: three), generic ones
 fused, as in Reconstruction.run (on the CPU both fused); ``--split`` adds the other launch mode.
-``--stages`` adds rows ``dmc_stage`` 1/2/3: the step cut after the dynamics terms, after the
-marker levels, after posture and torque (the rest is forward dynamics, integration, recording),
-and 4: the whole step without recording (its difference to ``dmc_step`` is the recording's share).
+``--stages`` adds rows ``dmc_stage`` 1/5/6/2/3: the step cut after the dynamics terms, after the
+marker levels' task rows, after their Gram-Schmidt, after the whole marker levels (the small
+dense solves included), after posture and torque (the rest is forward dynamics, integration,
+recording), and 4: the whole step without recording (its difference to ``dmc_step`` is the
+recording's share).
 """
 
 from __future__ import annotations
@@ -63,8 +65,9 @@ def timed(fn, repeats, device):
     return statistics.median(ts), min(ts)
 
 
-STAGES = {1: "dynamics terms (FK, RNEA, CRBA, LTDL)", 2: "+ marker levels", 3: "+ posture, torque",
-          4: "whole step without recording"}
+STAGES = {1: "dynamics terms (FK, RNEA, CRBA, LTDL)", 5: "+ marker task rows", 6: "+ their Gram-Schmidt",
+          2: "+ marker levels", 3: "+ posture, torque", 4: "whole step without recording"}
+"""Timing stages (``Reconstruction.step(profile=...)``) in the order they add up."""
 
 
 def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, profile=0, split=None, kernel_code="auto",

@@ -201,7 +201,48 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             if cf != zero:
                 sub_sup(y, cf, V[a], sup, k0, ns)
 
-    if parent is not None:  # native builds: the same loops unrolled by four
+    @wp.func
+    def clear_rows(J: wp.array2d(dtype=scalar), r: int, lo: wp.array(dtype=wp.int32), hi: wp.array(dtype=wp.int32),
+                   sup: wp.array(dtype=wp.int32), cap: int, setlo: int):
+        """Zero rows 0..r-1 of J at support positions lo[a]..min(hi[a], cap)-1; if ``setlo``,
+        raise lo[a] to at least cap (rows are zero outside their ranges)."""
+        for a in range(r):
+            for kk in range(lo[a], wp.min(hi[a], cap)):
+                J[a, sup[kk]] = zero
+            if setlo != 0:
+                lo[a] = wp.max(lo[a], cap)
+
+    @wp.func
+    def row_norms(J: wp.array2d(dtype=scalar), r: int, lo: wp.array(dtype=wp.int32), hi: wp.array(dtype=wp.int32),
+                  rn: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32)):
+        """rn[a] = squared norm of row a over its support range lo[a]..hi[a]-1 (0 if empty)."""
+        for a in range(r):
+            rn[a] = zero
+            if lo[a] < hi[a]:
+                rn[a] = dot_sup(J[a], J[a], sup, lo[a], hi[a])
+
+    @wp.func
+    def argmax_above(rn: wp.array(dtype=scalar), r: int, cut: scalar):
+        """First a in 0..r-1 with the largest rn[a] > cut, or -1."""
+        p = int(-1)
+        best = cut
+        for a in range(r):
+            if rn[a] > best:
+                best = rn[a]
+                p = a
+        return p
+
+    @wp.func
+    def set_basis(u: wp.array(dtype=scalar), n: int, y: wp.array(dtype=scalar), sq: scalar,
+                  sup: wp.array(dtype=wp.int32), k0: int, k1: int):
+        """u = y / sq at support positions k0..k1-1, zero on every other of its n entries (the
+        consumers read all n)."""
+        for i in range(n):
+            u[i] = zero
+        for kk in range(k0, k1):
+            u[sup[kk]] = y[sup[kk]] / sq
+
+    if parent is not None:  # native builds: the same loops, four positions and four rows at a time
         from ..dynamics.treecode import ctype as c_type
         from . import native
 
@@ -229,11 +270,30 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         def proj_off_native(y: wp.array(dtype=scalar), V: wp.array2d(dtype=scalar), a0: int, a1: int,
                             sup: wp.array(dtype=wp.int32), k0: int, ns: int): ...
 
+        @wp.func_native(native.clear_rows(ctype))
+        def clear_rows_native(J: wp.array2d(dtype=scalar), r: int, lo: wp.array(dtype=wp.int32),
+                              hi: wp.array(dtype=wp.int32), sup: wp.array(dtype=wp.int32), cap: int, setlo: int): ...
+
+        @wp.func_native(native.row_norms(ctype))
+        def row_norms_native(J: wp.array2d(dtype=scalar), r: int, lo: wp.array(dtype=wp.int32),
+                             hi: wp.array(dtype=wp.int32), rn: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32)): ...
+
+        @wp.func_native(native.argmax_above(ctype))
+        def argmax_above_native(rn: wp.array(dtype=scalar), r: int, cut: scalar) -> int: ...
+
+        @wp.func_native(native.set_basis(ctype))
+        def set_basis_native(u: wp.array(dtype=scalar), n: int, y: wp.array(dtype=scalar), sq: scalar,
+                             sup: wp.array(dtype=wp.int32), k0: int, k1: int): ...
+
         dot_sup = dot_sup_native  # noqa: F811
         proj_off = proj_off_native  # noqa: F811
         sub_sup = sub_sup_native  # noqa: F811
         add2_sup = add2_sup_native  # noqa: F811
         mgs_rows = mgs_rows_native  # noqa: F811
+        clear_rows = clear_rows_native  # noqa: F811
+        row_norms = row_norms_native  # noqa: F811
+        argmax_above = argmax_above_native  # noqa: F811
+        set_basis = set_basis_native  # noqa: F811
 
     @wp.func
     def add_path(mdl: ModelArrays, t: int, c: CWork, leaf: int):
@@ -378,7 +438,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         gram_rhs = gram_rhs_native  # noqa: F811
 
     @wp.func
-    def resolve_level(mdl: ModelArrays, t: int, r: int, c: CWork, tasks: Tasks, report: int):
+    def resolve_level(mdl: ModelArrays, t: int, r: int, c: CWork, tasks: Tasks, report: int, stage_cut: int):
         """Resolve one level whose r whitened rows, eacc, epos and rn (the rows' squared norms,
         raw Lambda^-1 diagonal) are in place.
 
@@ -387,7 +447,9 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         rows on them (J~_{k|<k} = R^T U~^T); rows whose residual falls below sr_eps x the level's
         largest raw Lambda^-1 diagonal add no direction. The level's share of z is the damped
         least-squares solution U~ (R R^T + lambda^2)^-1 R e. Returns (condition number of the kept
-        part of Lambda^-1_{k|<k} (only when ``report``), rank added)."""
+        part of Lambda^-1_{k|<k} (only when ``report``), rank added). ``stage_cut`` (timing stages only,
+        the result is then not the level's): 1 stops after the rows are in place, 2 after the
+        Gram-Schmidt (no small dense solves, z untouched); 0 resolves the level."""
         n = mdl.n
         r_all = r
         Jr = c.Jr[t]
@@ -400,7 +462,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         for a in range(r):
             ref = wp.max(ref, rn[a])
         nb0 = c.nb[t]
-        if nb0 >= n:  # the higher levels already took every direction: nothing is left for this one
+        if nb0 >= n or stage_cut == 1:  # the higher levels already took every direction: nothing is left for this one
             r = 0
         # prioritized rows J~_{k|<k}: off the higher levels' basis (project_off_basis, all rows
         # against one basis vector at a time); rows and basis vectors carry the range of support
@@ -409,36 +471,22 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         rhi = c.rhi[t]
         ulo = c.ulo[t]
         uhi = c.uhi[t]
-        for a in range(r):
-            for kk in range(rlo[a], wp.min(rhi[a], k0)):
-                Jr[a, sup[kk]] = zero
-            rlo[a] = wp.max(rlo[a], k0)
+        clear_rows(Jr, r, rlo, rhi, sup, k0, 1)
         for b in range(k0, nb0):
             mgs_rows(Jr, r, -1, rn, rn, U[b], sup, wp.max(ulo[b], k0), uhi[b], rlo, rhi, 0)
-        for a in range(r):
-            rn[a] = zero
-            if rlo[a] < rhi[a]:
-                rn[a] = dot_sup(Jr[a], Jr[a], sup, rlo[a], rhi[a])
+        row_norms(Jr, r, rlo, rhi, rn, sup)
         cut = wp.max(tasks.sr_eps * ref, tiny)
         Rc = c.Rc[t]
         k = int(0)
         for it in range(r):
-            p = int(-1)
-            best = cut
-            for a in range(r):
-                if rn[a] > best:
-                    best = rn[a]
-                    p = a
+            p = argmax_above(rn, r, cut)
             if p < 0 or nb0 + k >= ns:  # no row left above the cut, or the support is spanned
                 break
             plo = rlo[p]
             phi = rhi[p]
             sq = wp.sqrt(dot_sup(Jr[p], Jr[p], sup, plo, phi))  # exact norm of the pivot (rn is downdated)
             Un = U[nb0 + k]
-            for i in range(n):  # every entry (the consumers read all n): zero outside the row's range
-                Un[i] = zero
-            for kk in range(plo, phi):
-                Un[sup[kk]] = Jr[p, sup[kk]] / sq
+            set_basis(Un, n, Jr[p], sq, sup, plo, phi)
             ulo[nb0 + k] = plo
             uhi[nb0 + k] = phi
             Rc[k, p] = sq
@@ -446,7 +494,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             mgs_rows(Jr, r, p, rn, Rc[k], Un, sup, plo, phi, rlo, rhi, 1)
             k += 1
         cond = zero
-        if k > 0:
+        if k > 0 and stage_cut != 2:
             G = c.G[t]
             E = c.E[t]
             Vm = c.V[t]
@@ -490,9 +538,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 cond = smax / wp.max(smin, smax * scalar(1e-16))
         # leave the rows all zero for the next level (every write to them was inside their
         # ranges): the marker rows are then built without clearing all n entries first
-        for a in range(r_all):
-            for kk in range(c.rlo[t, a], c.rhi[t, a]):
-                Jr[a, sup[kk]] = zero
+        clear_rows(Jr, r_all, rlo, rhi, sup, n, 0)
         c.nb[t] = nb0 + k
         if nb0 + k == ns:  # the tasks so far span every support coordinate
             c.nsat[t] = ns
@@ -534,7 +580,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 c.rn[t, r] = dot_sup(Jr[r], Jr[r], c.sup[t], 0, c.nsup[t])
                 r += 1
         if r > 0:
-            resolve_level(mdl, t, r, c, tasks, 0)
+            resolve_level(mdl, t, r, c, tasks, 0, 0)
 
     @wp.func
     def posture(mdl: ModelArrays, t: int, q: wp.array2d(dtype=scalar), qd: wp.array2d(dtype=scalar),

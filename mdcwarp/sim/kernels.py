@@ -85,7 +85,9 @@ def _structs(scalar):
         qd_limit: scalar  # [rad/s | m/s] |qd| above this flags the trial as diverged
         profile: int  # 0: normal. For timing only, 1/2/3 stop after the dynamics terms / the marker
         # levels / posture and torque, with no recording and no integration (the state stays put);
-        # 4 is the whole step (integration included) without recording
+        # 4 is the whole step (integration included) without recording; 5 and 6 stop inside the
+        # marker levels: after their rows (levels unresolved) / after their Gram-Schmidt (no
+        # small dense solves)
 
     return SimpleNamespace(Goals=Goals, State=State, Record=Record, Params=Params)
 
@@ -139,8 +141,9 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
 
     @wp.func
     def marker_levels(mdl: ModelArrays, v: int, t: int, d: int, tau: scalar, slot: int,
-                      st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record):
-        """All marker levels of trial t in priority order (rows of missing markers drop out)."""
+                      st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record, cut: int):
+        """All marker levels of trial t in priority order (rows of missing markers drop out);
+        ``cut`` is ``resolve_level``'s ``stage_cut`` (timing stages)."""
         n = mdl.n
         R = c.Jr.shape[1]
         Lt = w.L[t]
@@ -175,7 +178,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                             c.eacc[t, r + k] = acc[k] - xdd[k] - c.eacc[t, r + k]
                             c.epos[t, r + k] = e[k] - c.epos[t, r + k]
                         r += 3
-            cond, added = C.resolve_level(mdl, t, r, c, tasks, int(slot >= 0))
+            cond, added = C.resolve_level(mdl, t, r, c, tasks, int(slot >= 0), cut)
             if slot >= 0 and lev < rec.level_err.shape[2]:
                 rec.cond[t, slot, lev] = cond
                 if ne > 0:
@@ -210,24 +213,40 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         D.ltdl_inplace(mdl, w.L[t])
 
     @wp.func
+    def level_cut(profile: int):
+        """What a timing stage leaves out of the marker levels (``resolve_level``'s ``stage_cut``)."""
+        cut = int(0)
+        if profile == 5:
+            cut = 1
+        if profile == 6:
+            cut = 2
+        return cut
+
+    @wp.func
     def task_levels(mdl: ModelArrays, v: int, t: int, d: int, tau: scalar, slot: int, st: State, w: Work,
-                    c: CWork, tasks: Tasks, g: Goals, rec: Record):
+                    c: CWork, tasks: Tasks, g: Goals, rec: Record, profile: int):
         """The joint-limit level (when on) and every marker level, in priority order."""
         C.begin(mdl, t, c)
         if tasks.jl_on != 0:
             C.joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks)
-        marker_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec)
+        marker_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec, level_cut(profile))
+
+    @wp.func
+    def posture_stage(profile: int):
+        """Whether posture and torque run in this (timing) stage."""
+        return profile == 0 or profile == 3 or profile == 4
 
     @wp.func
     def control(mdl: ModelArrays, v: int, t: int, d: int, tau: scalar, slot: int, use_posture: int, refresh: int,
                 stop: int, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
                 torque: wp.array(dtype=scalar)):
-        """Dynamics terms, every level, posture: commanded qdd (c.qdd) and torque (``stop`` 1 or 2
-        ends after the dynamics terms or the marker levels; timing only)."""
+        """Dynamics terms, every level, posture: commanded qdd (c.qdd) and torque (``stop``: a
+        timing stage, ``Params.profile``; 1 ends after the dynamics terms, 2, 5, 6 in or after the
+        marker levels)."""
         dynamics_terms(mdl, v, t, st, w)
         if stop != 1:
-            task_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec)
-            if stop != 2:
+            task_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec, stop)
+            if stop != 2 and stop < 5:
                 if use_posture != 0:
                     C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
                 C.finish(mdl, t, w, c, torque)
@@ -310,14 +329,14 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         t = wp.tid()
         active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
         if active != 0 and prm.profile != 1:
-            task_levels(mdl, st.model_id[t], t, g.data_id[t], tau, slot, st, w, c, tasks, g, rec)
+            task_levels(mdl, st.model_id[t], t, g.data_id[t], tau, slot, st, w, c, tasks, g, rec, prm.profile)
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_finish_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
                             prm: Params, it: int):
         t = wp.tid()
         active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
-        if active != 0 and (prm.profile == 0 or prm.profile >= 3):
+        if active != 0 and posture_stage(prm.profile):
             C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
             C.finish(mdl, t, w, c, c.tmp[t])
 
@@ -338,7 +357,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         factor are used again while cached instead of across a kernel boundary."""
         t = wp.tid()
         active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
-        if active != 0 and (prm.profile == 0 or prm.profile >= 3):
+        if active != 0 and posture_stage(prm.profile):
             C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
             C.finish(mdl, t, w, c, c.tmp[t])
             if prm.profile != 3:

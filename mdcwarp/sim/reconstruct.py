@@ -519,9 +519,11 @@ class Reconstruction:
         ``profile`` (timing only) 1, 2 or 3 repeats the step's first stages ``nsteps`` times on the
         current state and stops after the dynamics terms (FK, RNEA, CRBA, LTDL), after the
         marker levels, or after posture and torque; nothing is recorded or integrated. ``profile``
-        4 is the whole step, integration included, without recording (the recording's share)."""
-        if profile not in (0, 1, 2, 3, 4):
-            raise ValueError(f"profile={profile!r}: use 0 (normal step) or 1, 2, 3, 4 (timing stages)")
+        4 is the whole step, integration included, without recording (the recording's share).
+        5 and 6 stop inside the marker levels, after their task rows are built (not resolved) and
+        after their Gram-Schmidt (without the small dense solves)."""
+        if profile not in (0, 1, 2, 3, 4, 5, 6):
+            raise ValueError(f"profile={profile!r}: use 0 (normal step) or 1-6 (timing stages)")
         split = self.split if split is None else bool(split)
         self.prm.profile = int(profile)
         args = [self.mdl, self.state, self.work, self.cwork, self.tasks, self.goals, self.rec, self.prm]
