@@ -201,48 +201,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             if cf != zero:
                 sub_sup(y, cf, V[a], sup, k0, ns)
 
-    @wp.func
-    def clear_rows(J: wp.array2d(dtype=scalar), r: int, lo: wp.array(dtype=wp.int32), hi: wp.array(dtype=wp.int32),
-                   sup: wp.array(dtype=wp.int32), cap: int, setlo: int):
-        """Zero rows 0..r-1 of J at support positions lo[a]..min(hi[a], cap)-1; if ``setlo``,
-        raise lo[a] to at least cap (rows are zero outside their ranges)."""
-        for a in range(r):
-            for kk in range(lo[a], wp.min(hi[a], cap)):
-                J[a, sup[kk]] = zero
-            if setlo != 0:
-                lo[a] = wp.max(lo[a], cap)
-
-    @wp.func
-    def row_norms(J: wp.array2d(dtype=scalar), r: int, lo: wp.array(dtype=wp.int32), hi: wp.array(dtype=wp.int32),
-                  rn: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32)):
-        """rn[a] = squared norm of row a over its support range lo[a]..hi[a]-1 (0 if empty)."""
-        for a in range(r):
-            rn[a] = zero
-            if lo[a] < hi[a]:
-                rn[a] = dot_sup(J[a], J[a], sup, lo[a], hi[a])
-
-    @wp.func
-    def argmax_above(rn: wp.array(dtype=scalar), r: int, cut: scalar):
-        """First a in 0..r-1 with the largest rn[a] > cut, or -1."""
-        p = int(-1)
-        best = cut
-        for a in range(r):
-            if rn[a] > best:
-                best = rn[a]
-                p = a
-        return p
-
-    @wp.func
-    def set_basis(u: wp.array(dtype=scalar), n: int, y: wp.array(dtype=scalar), sq: scalar,
-                  sup: wp.array(dtype=wp.int32), k0: int, k1: int):
-        """u = y / sq at support positions k0..k1-1, zero on every other of its n entries (the
-        consumers read all n)."""
-        for i in range(n):
-            u[i] = zero
-        for kk in range(k0, k1):
-            u[sup[kk]] = y[sup[kk]] / sq
-
-    if parent is not None:  # native builds: the same loops, four positions and four rows at a time
+    if parent is not None:  # native builds: the same loops unrolled by four
         from ..dynamics.treecode import ctype as c_type
         from . import native
 
@@ -270,30 +229,11 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         def proj_off_native(y: wp.array(dtype=scalar), V: wp.array2d(dtype=scalar), a0: int, a1: int,
                             sup: wp.array(dtype=wp.int32), k0: int, ns: int): ...
 
-        @wp.func_native(native.clear_rows(ctype))
-        def clear_rows_native(J: wp.array2d(dtype=scalar), r: int, lo: wp.array(dtype=wp.int32),
-                              hi: wp.array(dtype=wp.int32), sup: wp.array(dtype=wp.int32), cap: int, setlo: int): ...
-
-        @wp.func_native(native.row_norms(ctype))
-        def row_norms_native(J: wp.array2d(dtype=scalar), r: int, lo: wp.array(dtype=wp.int32),
-                             hi: wp.array(dtype=wp.int32), rn: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32)): ...
-
-        @wp.func_native(native.argmax_above(ctype))
-        def argmax_above_native(rn: wp.array(dtype=scalar), r: int, cut: scalar) -> int: ...
-
-        @wp.func_native(native.set_basis(ctype))
-        def set_basis_native(u: wp.array(dtype=scalar), n: int, y: wp.array(dtype=scalar), sq: scalar,
-                             sup: wp.array(dtype=wp.int32), k0: int, k1: int): ...
-
         dot_sup = dot_sup_native  # noqa: F811
         proj_off = proj_off_native  # noqa: F811
         sub_sup = sub_sup_native  # noqa: F811
         add2_sup = add2_sup_native  # noqa: F811
         mgs_rows = mgs_rows_native  # noqa: F811
-        clear_rows = clear_rows_native  # noqa: F811
-        row_norms = row_norms_native  # noqa: F811
-        argmax_above = argmax_above_native  # noqa: F811
-        set_basis = set_basis_native  # noqa: F811
 
     @wp.func
     def add_path(mdl: ModelArrays, t: int, c: CWork, leaf: int):
@@ -471,22 +411,36 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         rhi = c.rhi[t]
         ulo = c.ulo[t]
         uhi = c.uhi[t]
-        clear_rows(Jr, r, rlo, rhi, sup, k0, 1)
+        for a in range(r):
+            for kk in range(rlo[a], wp.min(rhi[a], k0)):
+                Jr[a, sup[kk]] = zero
+            rlo[a] = wp.max(rlo[a], k0)
         for b in range(k0, nb0):
             mgs_rows(Jr, r, -1, rn, rn, U[b], sup, wp.max(ulo[b], k0), uhi[b], rlo, rhi, 0)
-        row_norms(Jr, r, rlo, rhi, rn, sup)
+        for a in range(r):
+            rn[a] = zero
+            if rlo[a] < rhi[a]:
+                rn[a] = dot_sup(Jr[a], Jr[a], sup, rlo[a], rhi[a])
         cut = wp.max(tasks.sr_eps * ref, tiny)
         Rc = c.Rc[t]
         k = int(0)
         for it in range(r):
-            p = argmax_above(rn, r, cut)
+            p = int(-1)
+            best = cut
+            for a in range(r):
+                if rn[a] > best:
+                    best = rn[a]
+                    p = a
             if p < 0 or nb0 + k >= ns:  # no row left above the cut, or the support is spanned
                 break
             plo = rlo[p]
             phi = rhi[p]
             sq = wp.sqrt(dot_sup(Jr[p], Jr[p], sup, plo, phi))  # exact norm of the pivot (rn is downdated)
             Un = U[nb0 + k]
-            set_basis(Un, n, Jr[p], sq, sup, plo, phi)
+            for i in range(n):  # every entry (the consumers read all n): zero outside the row's range
+                Un[i] = zero
+            for kk in range(plo, phi):
+                Un[sup[kk]] = Jr[p, sup[kk]] / sq
             ulo[nb0 + k] = plo
             uhi[nb0 + k] = phi
             Rc[k, p] = sq
@@ -538,7 +492,9 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 cond = smax / wp.max(smin, smax * scalar(1e-16))
         # leave the rows all zero for the next level (every write to them was inside their
         # ranges): the marker rows are then built without clearing all n entries first
-        clear_rows(Jr, r_all, rlo, rhi, sup, n, 0)
+        for a in range(r_all):
+            for kk in range(c.rlo[t, a], c.rhi[t, a]):
+                Jr[a, sup[kk]] = zero
         c.nb[t] = nb0 + k
         if nb0 + k == ns:  # the tasks so far span every support coordinate
             c.nsat[t] = ns
