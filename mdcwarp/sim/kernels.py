@@ -224,17 +224,13 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
 
     @wp.func
     def task_levels(mdl: ModelArrays, v: int, t: int, d: int, tau: scalar, slot: int, st: State, w: Work,
-                    c: CWork, tasks: Tasks, g: Goals, rec: Record, profile: int):
-        """The joint-limit level (when on) and every marker level, in priority order."""
+                    c: CWork, tasks: Tasks, g: Goals, rec: Record, cut: int):
+        """The joint-limit level (when on) and every marker level, in priority order (``cut``:
+        ``level_cut``, 0 outside the timing stages)."""
         C.begin(mdl, t, c)
         if tasks.jl_on != 0:
             C.joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks)
-        marker_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec, level_cut(profile))
-
-    @wp.func
-    def posture_stage(profile: int):
-        """Whether posture and torque run in this (timing) stage."""
-        return profile == 0 or profile == 3 or profile == 4
+        marker_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec, cut)
 
     @wp.func
     def control(mdl: ModelArrays, v: int, t: int, d: int, tau: scalar, slot: int, use_posture: int, refresh: int,
@@ -245,7 +241,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         marker levels)."""
         dynamics_terms(mdl, v, t, st, w)
         if stop != 1:
-            task_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec, stop)
+            task_levels(mdl, v, t, d, tau, slot, st, w, c, tasks, g, rec, level_cut(stop))
             if stop != 2 and stop < 5:
                 if use_posture != 0:
                     C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
@@ -329,14 +325,25 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         t = wp.tid()
         active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
         if active != 0 and prm.profile != 1:
-            task_levels(mdl, st.model_id[t], t, g.data_id[t], tau, slot, st, w, c, tasks, g, rec, prm.profile)
+            task_levels(mdl, st.model_id[t], t, g.data_id[t], tau, slot, st, w, c, tasks, g, rec, 0)
+
+    # Timing stages 5 and 6 (inside the marker levels) launch this kernel after the dynamics
+    # terms instead of the levels kernel, which keeps the levels kernel free of their cuts.
+    @wp.kernel(enable_backward=False, module="unique", module_options=fast)
+    def split_levels_stage_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals,
+                                  rec: Record, prm: Params, it: int):
+        t = wp.tid()
+        active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
+        if active != 0:
+            task_levels(mdl, st.model_id[t], t, g.data_id[t], tau, slot, st, w, c, tasks, g, rec,
+                        level_cut(prm.profile))
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_finish_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
                             prm: Params, it: int):
         t = wp.tid()
         active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
-        if active != 0 and posture_stage(prm.profile):
+        if active != 0 and (prm.profile == 0 or prm.profile >= 3):
             C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
             C.finish(mdl, t, w, c, c.tmp[t])
 
@@ -357,7 +364,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         factor are used again while cached instead of across a kernel boundary."""
         t = wp.tid()
         active, tau, slot, refresh = clock(t, it, st, g, rec, prm)
-        if active != 0 and posture_stage(prm.profile):
+        if active != 0 and (prm.profile == 0 or prm.profile >= 3):
             C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
             C.finish(mdl, t, w, c, c.tmp[t])
             if prm.profile != 3:

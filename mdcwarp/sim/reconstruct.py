@@ -533,6 +533,8 @@ class Reconstruction:
                           block_dim=block_dim)
                 return
             kernels = self._kernels(split=True)
+            if profile in (5, 6):  # stages inside the levels: their own levels kernel, nothing after it
+                kernels = [self.ns.split_dynamics_kernel, self.ns.split_levels_stage_kernel]
             for it in range(int(nsteps)):
                 for kern in kernels:
                     wp.launch(kern, dim=self.T, inputs=args + [it], device=self.device, block_dim=block_dim)
