@@ -4,12 +4,15 @@
     python benchmarks/kernel_resources.py [--arch 90] [--kernel-code generic native] [--dtype float32]
 
 Registers decide how many threads a multiprocessor holds; stack (spill) bytes are local-memory
-traffic. The figures are read from the compiled cubin (section flags and ``.nv.info`` attributes).
+traffic. The figures are read from the compiled cubin (section flags and ``.nv.info`` attributes);
+``code_sha256`` is the hash of a kernel's machine code: equal hashes from two commits mean the
+kernel a GPU runs is the same (what was timed with one holds for the other).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import struct
 import tempfile
@@ -22,12 +25,14 @@ from mdcwarp.model import build_human
 from mdcwarp.sim import kernels as SK
 from mdcwarp.sim.reconstruct import native_key
 
-KERNELS = ("step_kernel",) + SK.SPLIT_KERNELS + ("split_tail_kernel",)
+KERNELS = ("step_kernel",) + SK.SPLIT_KERNELS + ("split_tail_kernel", "split_levels_stage_kernel")
 EIATTR_REGCOUNT, EIATTR_FRAME_SIZE, EIATTR_MIN_STACK_SIZE, EIATTR_MAX_STACK_SIZE = 0x2F, 0x11, 0x12, 0x23
 
 
 def cubin_resources(blob: bytes) -> dict:
-    """{'registers', 'frame_bytes', 'stack_bytes'} of the (single) kernel in an sm_XX cubin."""
+    """{'registers', 'frame_bytes', 'stack_bytes', 'code_bytes', 'code_sha256'} of the (single)
+    kernel in an sm_XX cubin: the last two are the size and hash of its machine code (the .text
+    section), so builds of two commits can be checked for identical kernels."""
     shoff = struct.unpack_from("<Q", blob, 0x28)[0]
     shentsize, shnum, shstrndx = struct.unpack_from("<HHH", blob, 0x3A)
     secs = [struct.unpack_from("<IIQQQQIIQQ", blob, shoff + i * shentsize) for i in range(shnum)]
@@ -36,11 +41,13 @@ def cubin_resources(blob: bytes) -> dict:
     def name(s):
         return blob[names_off + s[0]: blob.index(b"\0", names_off + s[0])].decode()
 
-    out = {"registers": 0, "frame_bytes": 0, "stack_bytes": 0}
+    out = {"registers": 0, "frame_bytes": 0, "stack_bytes": 0, "code_bytes": 0, "code_sha256": ""}
     for s in secs:
         nm = name(s)
         if nm.startswith(".text."):
             out["registers"] = max(out["registers"], s[7] >> 24)
+            out["code_bytes"] = s[5]
+            out["code_sha256"] = hashlib.sha256(blob[s[4]: s[4] + s[5]]).hexdigest()
         if nm == ".nv.info":
             data, i = blob[s[4]: s[4] + s[5]], 0
             while i + 2 <= len(data):
@@ -75,6 +82,8 @@ def main(argv=None):
         for tree in a.kernel_code:
             K = SK.get(s, *key) if tree == "native" else SK.get(s)
             for k in KERNELS:
+                if not hasattr(K, k):  # older commits (for comparisons): kernels added since are absent
+                    continue
                 d = Path(tmp) / f"{k}_{tree}"
                 path = wp.compile_aot_module(getattr(K, k).module, arch=a.arch, module_dir=str(d), use_ptx=False)[0]
                 res = cubin_resources(Path(path).read_bytes())
