@@ -402,7 +402,9 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         for a in range(r):
             ref = wp.max(ref, rn[a])
         nb0 = c.nb[t]
-        if nb0 >= n or stage_cut == 1:  # the higher levels already took every direction: nothing is left for this one
+        # nothing is left for this level when the higher ones took every direction (or, timing
+        # stage 5, its rows are not to be resolved)
+        if nb0 >= n or stage_cut == 1:
             r = 0
         # prioritized rows J~_{k|<k}: off the higher levels' basis (project_off_basis, all rows
         # against one basis vector at a time); rows and basis vectors carry the range of support
