@@ -14,13 +14,18 @@ marker levels' task rows, after their Gram-Schmidt, after the whole marker level
 dense solves included), after posture and torque (the rest is forward dynamics, integration,
 recording), and 4: the whole step without recording (its difference to ``dmc_step`` is the
 recording's share).
+
+Every line names the ``card``, the ``commit`` measured and, as ``env``, the ``MDCWARP_*`` throughput
+settings in force (e.g. ``MDCWARP_FAST_MATH``, ``MDCWARP_MARKER_ROWS``, ``MDCWARP_TRIAL_PAD``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
+import subprocess
 import time
 from pathlib import Path
 
@@ -79,7 +84,11 @@ def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, prof
     rec = Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * T, device=device,
                          sim=SimSettings(settle=0.0, chunk=max(frames, 1), init="nominal", kernel_code=kernel_code))
     rec.split_mode = split_mode
-    wp.load_module(rec.ns.step_kernel.module, device=rec.device)
+    launched = rec._kernels(split)
+    if profile in (5, 6) and (rec.split if split is None else split):
+        launched = [rec.ns.split_dynamics_kernel, rec.ns.split_levels_stage_kernel]
+    for kern in launched:  # compile what this configuration launches (only that), before timing
+        wp.load_module(kern.module, device=rec.device)
     nsteps = frames * rec.spf
     graph = None
     if str(device).startswith("cuda"):
@@ -166,6 +175,24 @@ def mujoco_warp_anchor(device, T, repeats, steps=20):
     return out
 
 
+def source_commit() -> str | None:
+    """Commit of the code measured: ``$MDCWARP_COMMIT`` (set it where the tree has no .git, e.g. a
+    copy on a GPU machine), else ``git rev-parse`` with a ``+`` when the tree has changes, else None."""
+    if os.environ.get("MDCWARP_COMMIT"):
+        return os.environ["MDCWARP_COMMIT"]
+    root = Path(__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True,
+                              timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if head.returncode != 0:
+        return None
+    return head.stdout.strip() + ("+" if dirty.stdout.strip() else "")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--device", default="cuda:0")
@@ -192,7 +219,14 @@ def main(argv=None):
     rows = []
     only = set(a.only.split(",")) if a.only else None
 
+    card = wp.get_device(dev).name
+    env = {k: v for k, v in sorted(os.environ.items())
+           if k.startswith("MDCWARP_") and k not in ("MDCWARP_KERNEL_CACHE", "MDCWARP_COMMIT")}
+    commit = source_commit()
+
     def emit(r):
+        # which card, which commit and which throughput settings (environment) gave the figure
+        r = dict(r, card=card, **({"commit": commit} if commit else {}), **({"env": env} if env else {}))
         rows.append(r)
         print(json.dumps(r), flush=True)
 
