@@ -4,7 +4,7 @@ side by side with mujoco_warp's smooth-dynamics chain and step (same process, sa
 Prints JSON lines (one per configuration) and a table. Usage:
     python benchmarks/gpu_throughput.py [--device cuda:0] [--trials 1024 8192 32768 131072]
         [--repeats 5] [--no-mujoco-warp] [--frames 4] [--stages] [--split]
-        [--kernel-code auto|native|generic ...] [--split-mode four tail] [--instances 3]
+        [--kernel-code auto|native|generic ...] [--fast-math on off] [--split-mode four tail] [--instances 3]
 
 ``--kernel-code``: the step's kernels (SimSettings.kernel_code; auto = native). On a GPU native
 kernels run as four launches per control step (``--split-mode tail``: three), generic ones
@@ -16,7 +16,8 @@ recording), and 4: the whole step without recording (its difference to ``dmc_ste
 recording's share).
 
 Every line names the ``card``, the ``commit`` measured and, as ``env``, the ``MDCWARP_*`` throughput
-settings in force (e.g. ``MDCWARP_FAST_MATH``, ``MDCWARP_MARKER_ROWS``, ``MDCWARP_TRIAL_PAD``).
+settings in force (e.g. ``MDCWARP_MARKER_ROWS``, ``MDCWARP_TRIAL_PAD``); ``--fast-math on off`` times the
+GPU step with and without CUDA fast math (``SimSettings.fast_math``, on by default; the CPU never).
 """
 
 from __future__ import annotations
@@ -76,13 +77,16 @@ STAGES = {1: "dynamics terms (FK, RNEA, CRBA, LTDL)", 5: "+ marker task rows", 6
 
 
 def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, profile=0, split=None, kernel_code="auto",
-             split_mode="four"):
-    """ns per trial-step of the whole step (profile 0) or of its first stages (profile 1-3: the
-    same state repeated, nothing recorded or integrated; differences place the time), or of the
-    whole step without recording (profile 4)."""
+             split_mode="four", fast_math=True):
+    """ns per trial-step of the whole step (profile 0) or of its first stages (profile 1-3, 5, 6:
+    one state repeated, nothing recorded or integrated; differences place the time), or of the
+    whole step without recording (profile 4). The stages start from the state the whole step
+    reaches halfway through its timing (trials moved 4 x ``frames`` capture frames into the
+    motion), so their rank and saturation are those the whole step meets."""
     model = build_human()
     rec = Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * T, device=device,
-                         sim=SimSettings(settle=0.0, chunk=max(frames, 1), init="nominal", kernel_code=kernel_code))
+                         sim=SimSettings(settle=0.0, chunk=max(frames, 1), init="nominal", kernel_code=kernel_code,
+                                         fast_math=fast_math))
     rec.split_mode = split_mode
     launched = rec._kernels(split)
     if profile in (5, 6) and (rec.split if split is None else split):
@@ -90,6 +94,8 @@ def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, prof
     for kern in launched:  # compile what this configuration launches (only that), before timing
         wp.load_module(kern.module, device=rec.device)
     nsteps = frames * rec.spf
+    if profile not in (0, 4):
+        rec.step(4 * nsteps, block_dim, 0, split)  # into the motion: the whole step's state midway
     graph = None
     if str(device).startswith("cuda"):
         rec.step(nsteps, block_dim, profile, split)
@@ -101,7 +107,7 @@ def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, prof
     mem = struct_bytes(rec.mdl, rec.state, rec.work, rec.cwork, rec.tasks, rec.goals, rec.rec)
     st = rec.state.status.numpy()
     split = rec.split if split is None else split
-    extra = dict(kernel_code=rec.kernel_code)
+    extra = dict(kernel_code=rec.kernel_code, fast_math=rec.fast_math)
     if profile:
         extra.update(stage=profile, stage_name=STAGES[profile])
     extra["split"] = bool(split)
@@ -212,6 +218,8 @@ def main(argv=None):
                         "(the spread between instances, beside the repeats within one)")
     p.add_argument("--kernel-code", nargs="+", default=["auto"], choices=["auto", "native", "generic"],
                    help="tree solves of the step (SimSettings.kernel_code); several: each is timed")
+    p.add_argument("--fast-math", nargs="+", default=["on"], choices=["on", "off"],
+                   help="GPU step with CUDA fast math (SimSettings.fast_math); several: each is timed")
     a = p.parse_args(argv)
     init()
     dev = resolve_device(a.device)
@@ -241,20 +249,20 @@ def main(argv=None):
             emit(dynamics_chain(dev, T, list(PAPER_MARKERS), a.repeats))
         for name, levels in (("paper", [list(x) for x in PAPER_LEVELS]), ("full41", FULL41)):
             if only is None or name in only:
-                for tc in a.kernel_code:
+                for tc, fm in ((tc, fm == "on") for tc in a.kernel_code for fm in a.fast_math):
                     for bd in a.block_dim:
                         for inst in range(a.instances):
                             for sm in a.split_mode:
                                 r = dmc_step(dev, T, levels, name, a.repeats, a.frames, data, bd, kernel_code=tc,
-                                             split_mode=sm)
+                                             split_mode=sm, fast_math=fm)
                                 emit(dict(r, instance=inst) if a.instances > 1 else r)
                     if a.split:  # the other mode than the one run() uses for these kernels
                         emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0],
-                                      split=tc == "generic" or trial_major(dev), kernel_code=tc))
+                                      split=tc == "generic" or trial_major(dev), kernel_code=tc, fast_math=fm))
                     if a.stages:
                         for stage in STAGES:
                             emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0], stage,
-                                          kernel_code=tc, split_mode=a.split_mode[0]))
+                                          kernel_code=tc, split_mode=a.split_mode[0], fast_math=fm))
     print("\nbench                        hierarchy  trials   ns/trial-step   ratio to mjw chain / step")
     for r in rows:
         if "median_s_per_trial_step" not in r:
@@ -267,16 +275,18 @@ def main(argv=None):
                   f"{r['median_s_per_trial_step'] / ref.get('mjw_step', np.nan):6.2f}"
         label = r["bench"] + (f" {r['stage']}" if "stage" in r else "") + (" split" if r.get("split") else "") + \
             (" tail" if r.get("split_mode") == "tail" else "") + \
-            (" native" if r.get("kernel_code") == "native" else "")
+            (" native" if r.get("kernel_code") == "native" else "") + (" fast" if r.get("fast_math") else "")
         label += f" #{r['instance']}" if "instance" in r else ""
         print(f"{label:28s} {r.get('hierarchy', ''):9s} {r['trials']:7d} {1e9 * r['median_s_per_trial_step']:12.1f}   {rat}")
     groups = {}
     for r in rows:
         if "instance" in r:
-            key = (r["hierarchy"], r["trials"], r["kernel_code"], r.get("split_mode", "fused"), r["block_dim"])
+            key = (r["hierarchy"], r["trials"], r["kernel_code"], r.get("split_mode", "fused"), r["block_dim"],
+                   r["fast_math"])
             groups.setdefault(key, []).append(1e9 * r["median_s_per_trial_step"])
     if groups:
-        print("\nover instances: hierarchy trials kernel_code split_mode block_dim  median  (min - max) ns/trial-step")
+        print("\nover instances: hierarchy trials kernel_code split_mode block_dim fast_math  median  (min - max) "
+              "ns/trial-step")
         for key, v in groups.items():
             print(" ".join(map(str, key)), f" {statistics.median(v):.1f}  ({min(v):.1f} - {max(v):.1f})")
 

@@ -12,3 +12,4 @@ posture_metric: joint  # null-space metric of the posture: joint (Euclidean) | m
 joint_limits: false
 qd_limit: 100.0    # [rad/s | m/s] divergence threshold
 kernel_code: auto  # step kernels: native (tree solves compiled for the skeleton; auto) | generic (run-time tree walks)
+fast_math: true    # GPU step kernels with CUDA fast math (flush-to-zero, ~2 ulp division/sqrt); the CPU step never

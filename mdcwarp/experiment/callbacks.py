@@ -25,5 +25,6 @@ class WarmKernels(Callback):
         device = str(config.get("device", "auto"))
         model = model_from_config(OmegaConf.to_container(config.get("model", {}), resolve=True) or {})
         code = str(config.get("solver", {}).get("kernel_code", "auto"))
-        secs = warm_kernels(dtype, device, model, code)
+        fast = bool(config.get("solver", {}).get("fast_math", True))
+        secs = warm_kernels(dtype, device, model, code, fast)
         log.info("kernel cache warm (%s on %s): %.1f s", dtype, device, secs)

@@ -83,6 +83,7 @@ class SolverConf:
     init: str = SimSettings.init
     nominal: str = SimSettings.nominal
     kernel_code: str = SimSettings.kernel_code
+    fast_math: bool = SimSettings.fast_math  # GPU step with CUDA fast math
     iterations: int = IKSettings.iters  # IK baseline: Gauss-Newton iterations per frame
     ik_damping: float = IKSettings.damping
 

@@ -7,10 +7,12 @@ import time
 __all__ = ["warm_kernels"]
 
 
-def warm_kernels(dtype: str = "float32", device: str = "auto", model=None, kernel_code: str = "auto") -> float:
+def warm_kernels(dtype: str = "float32", device: str = "auto", model=None, kernel_code: str = "auto",
+                 fast_math: bool = True) -> float:
     """Load (compiling if needed) the step and dynamics kernels for ``dtype`` on ``device``: the
     generic step, and unless ``kernel_code == 'generic'`` the native step kernels compiled for
-    ``model``'s skeleton (default: the default human). Returns the seconds it took."""
+    ``model``'s skeleton (default: the default human); on a GPU with CUDA fast math when
+    ``fast_math`` (as ``SimSettings.fast_math`` builds them). Returns the seconds it took."""
     import warp as wp
 
     from .._warp import init, resolve_device, scalar_type
@@ -28,7 +30,7 @@ def warm_kernels(dtype: str = "float32", device: str = "auto", model=None, kerne
         for d in devs:
             wp.load_module(DK.get(s).kinematics_kernel.module, device=d)
             for key in keys:
-                K = SK.get(s, *key)
+                K = SK.step_kernels(s, key, fast_math and d.startswith("cuda"))
                 names = ("step_kernel",) + (SK.SPLIT_MODES[SK.split_mode()] if key and d.startswith("cuda") else ())
                 for name in names:
                     wp.load_module(getattr(K, name).module, device=d)

@@ -18,7 +18,7 @@ from .._warp import per_scalar
 from ..control import kernels as CK
 from ..dynamics import kernels as DK
 
-__all__ = ["get", "STATUS_OK", "STATUS_DIVERGED", "STATUS_NAMES", "SPLIT_KERNELS", "TAIL_KERNELS", "SPLIT_MODES",
+__all__ = ["get", "step_kernels", "STATUS_OK", "STATUS_DIVERGED", "STATUS_NAMES", "SPLIT_KERNELS", "TAIL_KERNELS", "SPLIT_MODES",
            "split_mode"]
 
 STATUS_OK = 0
@@ -30,6 +30,16 @@ TAIL_KERNELS = ("split_dynamics_kernel", "split_levels_kernel", "split_tail_kern
 """The same step as three kernels: posture, torque, recording and integration in one."""
 SPLIT_MODES = {"four": SPLIT_KERNELS, "tail": TAIL_KERNELS}
 """Split launch modes (``Reconstruction.split_mode``, environment ``MDCWARP_SPLIT_MODE``)."""
+
+
+def step_kernels(scalar, key: tuple = (), fast_math: bool = False):
+    """The step kernels for ``scalar``: generic (``key`` empty) or compiled for one skeleton
+    (``key`` = ``reconstruct.native_key(model)``). ``fast_math`` builds them with CUDA fast math
+    (single precision: denormals flushed to zero, approximate division and square root; meant for
+    a GPU: the CPU build of such kernels is not IEEE either, so tests use the plain ones)."""
+    if fast_math:
+        return get(scalar, *(key or (None, ())), True)
+    return get(scalar, *key)
 
 
 def split_mode() -> str:
@@ -95,10 +105,10 @@ def _structs(scalar):
 structs = per_scalar(_structs)
 
 
-def _build(scalar, parent=None, leaves=()):  # noqa: C901
+def _build(scalar, parent=None, leaves=(), fast_math=False):  # noqa: C901
     """Step kernels; ``parent`` (a skeleton's parent tuple) selects tree solves compiled for that
     skeleton (native straight-line code, see :mod:`mdcwarp.dynamics.treecode`), None the generic
-    run-time tree walks."""
+    run-time tree walks; ``fast_math`` compiles them with CUDA fast math (see step_kernels)."""
     D = DK.get(scalar) if parent is None else DK.get_tree(scalar, parent, leaves)
     C = CK.get(scalar) if parent is None else CK.get(scalar, parent, leaves)
     S = structs(scalar)
@@ -286,10 +296,9 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 st.q[t, i] = st.q[t, i] + prm.dt * st.qd[t, i]
             st.step[t] = st.step[t] + 1
 
-    # Read when the kernels are first built (throughput experiments): MDCWARP_FAST_MATH=1 compiles
-    # the step with CUDA fast math; MDCWARP_MAX_REGISTERS=N caps its registers per thread (the
-    # uncapped step takes 224 on sm_90, which leaves room for one 256-thread block per SM).
-    fast = {"fast_math": True} if os.environ.get("MDCWARP_FAST_MATH") == "1" else None
+    # Read when the kernels are first built (throughput experiment): MDCWARP_MAX_REGISTERS=N caps
+    # the fused step's registers per thread (uncapped it takes 224 on sm_90).
+    fast = {"fast_math": True} if fast_math else None
     max_reg = int(os.environ.get("MDCWARP_MAX_REGISTERS", "0")) or None
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast, cuda_max_registers=max_reg)

@@ -75,6 +75,11 @@ class SimSettings:
             rounding (tests: 1e-9 in float64). Measured (paper subsets, float32): H100 at 32k
             trials 41 ns per trial-step native (generic: 83, measured with older kernels),
             2-core CPU at 1k trials 12.9 vs 22.2 us.
+        fast_math: on a GPU, compile the step with CUDA fast math (single precision: denormals
+            flushed to zero, division and square root to about 2 ulp instead of exactly rounded).
+            Measured on an H200 at 32k trials (native, float32): 36.7 against 40.1 ns per
+            trial-step with the paper's subsets, 94 against 106 with 41 markers. The CPU step is
+            always compiled without it.
     """
 
     dt: float = 1e-3
@@ -87,6 +92,7 @@ class SimSettings:
     init: str = "lsq"
     nominal: str = "initial"
     kernel_code: str = "auto"
+    fast_math: bool = True
 
 
 _REC_FIELDS = (("q", "q"), ("qd", "qd"), ("tau", "torque"), ("dq", "dq"), ("x", "marker_tracked"),
@@ -202,6 +208,8 @@ class Reconstruction:
             raise ValueError(f"sim.nominal={s.nominal!r}: use 'initial' or 'zero'")
         if s.kernel_code not in ("auto", "native", "generic"):
             raise ValueError(f"sim.kernel_code={s.kernel_code!r}: use 'auto', 'native' or 'generic'")
+        if not isinstance(s.fast_math, (bool, np.bool_)):
+            raise ValueError(f"sim.fast_math={s.fast_math!r}: use true or false")
         if s.chunk < 1:
             raise ValueError(f"sim.chunk must be >= 1 frame, got {s.chunk!r}")
         c = self.ctrl
@@ -226,7 +234,8 @@ class Reconstruction:
     # ------------------------------------------------------------------ device arrays
     def _build(self):
         native = self.sim.kernel_code in ("native", "auto")
-        ns = SK.get(self.scalar, *native_key(self.models[0])) if native else SK.get(self.scalar)
+        self.fast_math = bool(self.sim.fast_math) and not trial_major(self.device)  # GPU only
+        ns = SK.step_kernels(self.scalar, native_key(self.models[0]) if native else (), self.fast_math)
         self.ns = ns
         self.kernel_code = "native" if native else "generic"
         # the native kernels run as four per step: so split, each gets its own register budget

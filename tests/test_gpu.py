@@ -1,0 +1,78 @@
+"""The GPU step (float32, four kernels per control step, CUDA fast math by default) against
+ground truth and against the same step compiled without fast math; divergence detection under
+fast math. Skipped where no CUDA device is present (CI's CPU machine); run on a GPU with
+``python -m pytest -q tests/test_gpu.py``."""
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import ROOT, devices
+from mdcwarp.control import PAPER_LEVELS, TaskSpec
+from mdcwarp.data import tai_chi
+from mdcwarp.model import build_human
+from mdcwarp.sim import Reconstruction, SimSettings, Trial
+
+pytestmark = [pytest.mark.gpu,
+              pytest.mark.skipif("cuda:0" not in devices(), reason="needs a CUDA device (the step's GPU kernels)")]
+
+FULL41 = yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]
+
+
+def level_rms(res, t0=0.5):
+    """(T, L) RMS marker error [m] of each level's markers after ``t0`` [s]."""
+    rms = res.rms_error(t0)
+    lev = res.controlled[0]
+    return np.stack([np.sqrt(np.mean(rms[:, lev == k] ** 2, axis=1)) for k in range(1, lev.max() + 1)], axis=1)
+
+
+@pytest.fixture(scope="module")
+def gpu_runs():
+    """Tai chi (3 s, no noise) on the GPU, paper subsets and 41 markers, 4 trials each, with and
+    without fast math."""
+    model = build_human()
+    data = tai_chi(duration=3.0, device="cuda:0")
+    out = {}
+    for name, levels in (("paper", [list(x) for x in PAPER_LEVELS]), ("full41", FULL41)):
+        for fast in (False, True):
+            rec = Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * 4, device="cuda:0", dtype="float32",
+                                 sim=SimSettings(settle=0.2, fast_math=fast))
+            assert rec.fast_math == fast and rec.split
+            out[name, fast] = rec.run(progress=False)
+    return out
+
+
+@pytest.mark.parametrize("name", ["paper", "full41"])
+def test_gpu_tracks_the_ground_truth(gpu_runs, name):
+    """Same bounds as the CPU float64 test (paper: level 1 <= 1 mm, level 2 <= 2 mm RMS after
+    0.5 s), 41 markers every level <= 2 mm, with and without fast math, on every trial."""
+    for fast in (False, True):
+        res = gpu_runs[name, fast]
+        assert res.status == ["ok"] * 4
+        rms = level_rms(res)
+        bound = np.array([1e-3, 2e-3]) if name == "paper" else np.full(rms.shape[1], 2e-3)
+        assert np.all(rms <= bound), (fast, rms)
+
+
+@pytest.mark.parametrize("name", ["paper", "full41"])
+def test_fast_math_changes_the_motion_by_rounding_only(gpu_runs, name):
+    """Fast math (flush-to-zero, ~2 ulp division and square root) moves the joint angles by float32
+    rounding, not by anything that would change a result: joints within 1e-3 rad (or m), marker
+    RMS per level within 0.01 mm."""
+    a, b = gpu_runs[name, False], gpu_runs[name, True]
+    assert np.abs(a.q - b.q).max() < 1e-3
+    assert np.abs(level_rms(a) - level_rms(b)).max() < 1e-5
+    assert np.abs(a.q - b.q).max() > 0  # the two builds are different machine code
+
+
+def test_divergence_flagged_under_fast_math():
+    """A trial with absurd gains diverges and is frozen (NaN / runaway speed detected with fast
+    math on), while the other trials of the batch go on."""
+    model = build_human()
+    data = tai_chi(duration=2.0, device="cuda:0")
+    trials = [Trial(TaskSpec()), Trial(TaskSpec(kp=4e8, kv=1e5)), Trial(TaskSpec(levels=[["LWRA"]]))]
+    rec = Reconstruction(model, data, trials, device="cuda:0", dtype="float32", sim=SimSettings(settle=0.2))
+    assert rec.fast_math
+    res = rec.run(progress=False)
+    assert res.status == ["ok", "diverged", "ok"]
+    assert np.all(np.isfinite(res.q[0])) and np.all(np.isfinite(res.q[2]))
