@@ -2,11 +2,13 @@
 (Warp's bundled NVRTC; no GPU needed). Prints JSON lines. Usage:
 
     python benchmarks/kernel_resources.py [--arch 90] [--kernel-code generic native] [--dtype float32]
+        [--fast-math on off]
 
 Registers decide how many threads a multiprocessor holds; stack (spill) bytes are local-memory
 traffic. The figures are read from the compiled cubin (section flags and ``.nv.info`` attributes);
 ``code_sha256`` is the hash of a kernel's machine code: equal hashes from two commits mean the
-kernel a GPU runs is the same (what was timed with one holds for the other).
+kernel a GPU runs is the same (what was timed with one holds for the other). ``--fast-math``: the
+kernels as ``SimSettings.fast_math`` builds them for a GPU (on, the default) or without it.
 """
 
 from __future__ import annotations
@@ -74,21 +76,28 @@ def main(argv=None):
     p.add_argument("--arch", type=int, default=90)
     p.add_argument("--kernel-code", nargs="+", default=["generic", "native"], choices=["generic", "native"])
     p.add_argument("--dtype", default="float32")
+    p.add_argument("--fast-math", nargs="+", default=["on"], choices=["on", "off"])
     a = p.parse_args(argv)
     init()
     s = scalar_type(a.dtype)
     key = native_key(build_human())
     with tempfile.TemporaryDirectory() as tmp:
-        for tree in a.kernel_code:
-            K = SK.get(s, *key) if tree == "native" else SK.get(s)
+        for tree, fm in ((tree, fm) for tree in a.kernel_code for fm in a.fast_math):
+            fast = fm == "on"
+            if hasattr(SK, "step_kernels"):
+                K = SK.step_kernels(s, key if tree == "native" else (), fast)
+            elif fast:  # older commits (for comparisons) have no fast-math builds
+                continue
+            else:
+                K = SK.get(s, *key) if tree == "native" else SK.get(s)
             for k in KERNELS:
                 if not hasattr(K, k):  # older commits (for comparisons): kernels added since are absent
                     continue
-                d = Path(tmp) / f"{k}_{tree}"
+                d = Path(tmp) / f"{k}_{tree}_{fm}"
                 path = wp.compile_aot_module(getattr(K, k).module, arch=a.arch, module_dir=str(d), use_ptx=False)[0]
                 res = cubin_resources(Path(path).read_bytes())
-                print(json.dumps({"bench": "kernel_resources", "kernel": k, "kernel_code": tree, "arch": f"sm_{a.arch}",
-                                  "dtype": a.dtype, **res}), flush=True)
+                print(json.dumps({"bench": "kernel_resources", "kernel": k, "kernel_code": tree, "fast_math": fast,
+                                  "arch": f"sm_{a.arch}", "dtype": a.dtype, **res}), flush=True)
 
 
 if __name__ == "__main__":

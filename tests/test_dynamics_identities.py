@@ -83,11 +83,15 @@ def test_energy_drift_first_order_and_small():
     assert 1.5 < d1 / d2 < 3.0, f"halving the step divided the drift by {d1 / d2:.2f}, not about 2"
 
 
-@pytest.mark.parametrize("pad", ["0", "32"])
+@pytest.mark.parametrize("pad", ["0", "32", None])
 def test_trial_minor_layout_indexes_like_trial_major(monkeypatch, pad):
-    """The GPU layout (trial index fastest, rows padded by MDCWARP_TRIAL_PAD) built on the CPU:
-    a kernel writing a[t, i, j] and the host copy see the same array as the trial-major one."""
-    monkeypatch.setenv("MDCWARP_TRIAL_PAD", pad)
+    """The GPU layout (trial index fastest, rows padded by MDCWARP_TRIAL_PAD, None: the default
+    TRIAL_PAD) built on the CPU: a kernel writing a[t, i, j] and the host copy see the same array
+    as the trial-major one."""
+    if pad is None:
+        monkeypatch.delenv("MDCWARP_TRIAL_PAD", raising=False)
+    else:
+        monkeypatch.setenv("MDCWARP_TRIAL_PAD", pad)
     out = {}
     for layout in ("trial_major", "trial_minor"):
         a = alloc((37, 3, 5), wp.float32, "cpu", layout=layout)

@@ -50,9 +50,18 @@ def alloc(shape: tuple, dtype, device: str, fill=None, layout: str | None = None
     return a
 
 
+TRIAL_PAD = 160
+"""Default pad of the trial-minor rows [trials]. Measured on an H100 (32k trials, fast math, four
+instances each, ns per trial-step): 41 markers 102.8-103.6 with 160, 106-110 with 32, and with
+0 one instance at 100.8 but the next three at 113.5-113.8 (the rows a power of two apart: how
+the arrays fall on the caches then depends on where the allocator puts them); paper subsets
+38.5 (0) / 38.6 (32) / 38.8 (160)."""
+
+
 def trial_pad(T: int) -> int:
-    """Unused trials at the end of each trial-minor row: ``MDCWARP_TRIAL_PAD`` (default 0)."""
-    pad = int(os.environ.get("MDCWARP_TRIAL_PAD", "0"))
+    """Unused trials at the end of each trial-minor row: ``MDCWARP_TRIAL_PAD`` if set, else
+    ``TRIAL_PAD``."""
+    pad = int(os.environ.get("MDCWARP_TRIAL_PAD", str(TRIAL_PAD)))
     if pad < 0:
         raise ValueError(f"MDCWARP_TRIAL_PAD={pad}: use a count of trials >= 0 (e.g. 32)")
     return pad
