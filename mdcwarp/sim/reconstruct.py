@@ -73,13 +73,13 @@ class SimSettings:
             step, replayed from a CUDA graph); 'generic' walks the parent array at run time in one
             fused kernel (one build for every skeleton). 'auto' = 'native'. Same results to
             rounding (tests: 1e-9 in float64). Measured (paper subsets, float32): H100 at 32k
-            trials 41 ns per trial-step native (generic: 83, measured with older kernels),
-            2-core CPU at 1k trials 12.9 vs 22.2 us.
+            trials 42 ns per trial-step native without fast math (generic: 83, measured with
+            older kernels), 2-core CPU at 1k trials 10.1 vs 18.6 us.
         fast_math: on a GPU, compile the step with CUDA fast math (single precision: denormals
             flushed to zero, division and square root to about 2 ulp instead of exactly rounded).
-            Measured on an H200 at 32k trials (native, float32): 36.7 against 40.1 ns per
-            trial-step with the paper's subsets, 94 against 106 with 41 markers. The CPU step is
-            always compiled without it.
+            Measured on an H100 at 32k trials (native, float32, same run): 38.9 against 42.2 ns
+            per trial-step with the paper's subsets, 104 against 118 with 41 markers; the motion
+            differs by float32 rounding (tests/test_gpu.py). The CPU step never uses it.
     """
 
     dt: float = 1e-3
