@@ -217,6 +217,18 @@ def test_bad_kernel_code_named():
                        sim=SimSettings(kernel_code="fast"))
 
 
+def test_fast_math_is_a_gpu_setting():
+    """solver.fast_math must be a boolean (the error names it); on the CPU the step is the plain
+    IEEE build whatever it says (the same kernels as with fast_math off)."""
+    with pytest.raises(ValueError, match="fast_math"):
+        Reconstruction(build_human(), tai_chi(duration=0.5), [Trial(TaskSpec())], device="cpu",
+                       sim=SimSettings(fast_math="yes"))
+    recs = [Reconstruction(build_human(), tai_chi(duration=0.5), [Trial(TaskSpec())], device="cpu",
+                           sim=SimSettings(fast_math=f)) for f in (True, False)]
+    assert not recs[0].fast_math and not recs[1].fast_math
+    assert recs[0].ns is recs[1].ns
+
+
 def test_timing_stage_without_recording_steps_the_same():
     """Timing stage 4 (the whole step without recording) moves the trials exactly as the normal
     step does and writes no record; stages 1-3, 5, 6 leave the state where it was. Inside the
