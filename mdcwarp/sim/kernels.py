@@ -18,8 +18,8 @@ from .._warp import per_scalar
 from ..control import kernels as CK
 from ..dynamics import kernels as DK
 
-__all__ = ["get", "step_kernels", "STATUS_OK", "STATUS_DIVERGED", "STATUS_NAMES", "SPLIT_KERNELS", "TAIL_KERNELS", "SPLIT_MODES",
-           "split_mode"]
+__all__ = ["get", "step_kernels", "STATUS_OK", "STATUS_DIVERGED", "STATUS_NAMES", "SPLIT_KERNELS", "TAIL_KERNELS",
+           "SPLIT_MODES", "split_mode"]
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
