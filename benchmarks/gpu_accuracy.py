@@ -1,8 +1,8 @@
 """What CUDA fast math does to a reconstruction: the synthetic tai chi (known joint trajectory)
 on a GPU in float32, with and without ``SimSettings.fast_math``, paper subsets and 41 markers.
 
-Prints JSON lines: per hierarchy and setting, the marker RMS of each level after 0.5 s [m], the
-joint error against the ground truth over the determined joints (RMS and max [rad | m]), and
+Prints JSON lines: per hierarchy and setting, the marker RMS of each level after 0.5 s [m] (worst trial), the
+joint error against the ground truth over every joint (RMS and max [rad | m]), and
 the largest joint difference between the two settings [rad | m]. Usage:
     python benchmarks/gpu_accuracy.py [--device cuda:0] [--duration 3] [--trials 4]
 """
@@ -14,11 +14,12 @@ import json
 
 import numpy as np
 import warp as wp
+from gpu_throughput import FULL41, source_commit  # sibling script (its folder is on sys.path)
 
-from benchmarks.gpu_throughput import FULL41, source_commit
 from mdcwarp._warp import init, resolve_device
 from mdcwarp.control import PAPER_LEVELS, TaskSpec
 from mdcwarp.data import tai_chi
+from mdcwarp.experiment import summarize
 from mdcwarp.model import build_human
 from mdcwarp.sim import Reconstruction, SimSettings, Trial
 
@@ -40,9 +41,8 @@ def main(argv=None):
             rec = Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * a.trials, device=dev,
                                  dtype="float32", sim=SimSettings(settle=0.2, fast_math=fast))
             res[fast] = r = rec.run(progress=False)
-            rms = r.rms_error(0.5)
-            lev = r.controlled[0]
-            per_level = [float(np.sqrt(np.mean(rms[:, lev == k] ** 2))) for k in range(1, lev.max() + 1)]
+            rows = summarize(r)["trials"]  # the main job's per-trial metrics [mm]
+            per_level = [1e-3 * max(x[f"rms_level{k}_mm"] for x in rows) for k in range(1, r.controlled[0].max() + 1)]
             sel = r.time >= 0.5
             err = (r.q - r.q_true)[:, sel]  # every joint (those no marker determines follow the posture task)
             print(json.dumps(dict(bench="gpu_accuracy", hierarchy=name, fast_math=rec.fast_math, card=card,

@@ -88,10 +88,7 @@ def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, prof
                          sim=SimSettings(settle=0.0, chunk=max(frames, 1), init="nominal", kernel_code=kernel_code,
                                          fast_math=fast_math))
     rec.split_mode = split_mode
-    launched = rec._kernels(split)
-    if profile in (5, 6) and (rec.split if split is None else split):
-        launched = [rec.ns.split_dynamics_kernel, rec.ns.split_levels_stage_kernel]
-    for kern in launched:  # compile what this configuration launches (only that), before timing
+    for kern in rec._kernels(split, profile):  # compile what this configuration launches (only that), before timing
         wp.load_module(kern.module, device=rec.device)
     nsteps = frames * rec.spf
     if profile not in (0, 4):

@@ -490,10 +490,16 @@ class Reconstruction:
                       status=status, controlled=controlled, dof_names=list(m0.dof_names),
                       marker_names=list(m0.marker_names), trials=self.trials, q_true=q_true, info=info, **out)
 
-    def _kernels(self, split: bool | None = None) -> list:
-        """The step kernels in launch order: the split ones (``split_mode``), or the fused one."""
+    def _kernels(self, split: bool | None = None, profile: int = 0) -> list:
+        """The step kernels in launch order: the split ones (``split_mode``), or the fused one;
+        split timing stages 5 and 6 (inside the levels) launch their own levels kernel and nothing
+        after it."""
         split = self.split if split is None else split
-        return [getattr(self.ns, k) for k in SK.SPLIT_MODES[self.split_mode]] if split else [self.ns.step_kernel]
+        if not split:
+            return [self.ns.step_kernel]
+        if profile in (5, 6):
+            return [self.ns.split_dynamics_kernel, self.ns.split_levels_stage_kernel]
+        return [getattr(self.ns, k) for k in SK.SPLIT_MODES[self.split_mode]]
 
     def _advance(self, nsteps: int) -> None:
         """``nsteps`` control steps the way :meth:`run` takes them: one fused launch, or (native
@@ -541,9 +547,7 @@ class Reconstruction:
                 wp.launch(self.ns.step_kernel, dim=self.T, inputs=args + [int(nsteps)], device=self.device,
                           block_dim=block_dim)
                 return
-            kernels = self._kernels(split=True)
-            if profile in (5, 6):  # stages inside the levels: their own levels kernel, nothing after it
-                kernels = [self.ns.split_dynamics_kernel, self.ns.split_levels_stage_kernel]
+            kernels = self._kernels(split=True, profile=profile)
             for it in range(int(nsteps)):
                 for kern in kernels:
                     wp.launch(kern, dim=self.T, inputs=args + [it], device=self.device, block_dim=block_dim)
