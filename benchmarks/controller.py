@@ -19,7 +19,7 @@ import yaml
 
 from mdcwarp._warp import init, resolve_device
 from mdcwarp.control import PAPER_LEVELS, TaskSpec
-from mdcwarp.data import tai_chi
+from mdcwarp.fit import tai_chi
 from mdcwarp.model import build_human
 from mdcwarp.sim import Reconstruction, SimSettings, Trial
 

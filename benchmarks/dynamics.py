@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 import warp as wp
+from chain_kernel import chain_kernel  # sibling script (its folder is on sys.path)
 
 from mdcwarp._warp import init, resolve_device
 from mdcwarp.dynamics import Dynamics, alloc
@@ -21,6 +22,7 @@ from mdcwarp.model import PAPER_MARKERS, build_human
 
 
 def bench(device: str, trials: int, markers, dtype: str, repeats: int, steps: int) -> dict:
+    """Seconds per trial-step of the chain (one CUDA graph of ``steps`` launches on a GPU)."""
     model = build_human()
     dyn = Dynamics(model, trials=trials, dtype=dtype, device=device)
     rng = np.random.default_rng(0)
@@ -37,8 +39,10 @@ def bench(device: str, trials: int, markers, dtype: str, repeats: int, steps: in
     mk = wp.array(idx, dtype=wp.int32, device=dyn.device)
     inputs = [dyn.mdl, dyn.model_id, q, qd, tau, dyn.work, mk, x, xdd, J, qdd]
 
+    kernel = chain_kernel(dyn.scalar)
+
     def launch():
-        wp.launch(ns.dynamics_chain_kernel, dim=trials, inputs=inputs, device=dyn.device)
+        wp.launch(kernel, dim=trials, inputs=inputs, device=dyn.device)
 
     launch()
     wp.synchronize_device(dyn.device)

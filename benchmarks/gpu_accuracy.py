@@ -18,8 +18,8 @@ from gpu_throughput import FULL41, source_commit  # sibling script (its folder i
 
 from mdcwarp._warp import init, resolve_device
 from mdcwarp.control import PAPER_LEVELS, TaskSpec
-from mdcwarp.data import tai_chi
 from mdcwarp.experiment import summarize
+from mdcwarp.fit import tai_chi
 from mdcwarp.model import build_human
 from mdcwarp.sim import Reconstruction, SimSettings, Trial
 

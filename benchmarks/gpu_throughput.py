@@ -4,20 +4,15 @@ side by side with mujoco_warp's smooth-dynamics chain and step (same process, sa
 Prints JSON lines (one per configuration) and a table. Usage:
     python benchmarks/gpu_throughput.py [--device cuda:0] [--trials 1024 8192 32768 131072]
         [--repeats 5] [--no-mujoco-warp] [--frames 4] [--stages] [--split]
-        [--kernel-code auto|native|generic ...] [--fast-math on off] [--split-mode four tail] [--instances 3]
+        [--kernel-code auto|native|generic ...] [--fast-math on off] [--trial-pad 160] [--instances 3]
 
-``--kernel-code``: the step's kernels (SimSettings.kernel_code; auto = native). On a GPU native
-kernels run as four launches per control step (``--split-mode tail``: three), generic ones
-fused, as in Reconstruction.run (on the CPU both fused); ``--split`` adds the other launch mode.
-``--stages`` adds rows ``dmc_stage`` 1/5/6/2/3: the step cut after the dynamics terms, after the
-marker levels' task rows, after their Gram-Schmidt, after the whole marker levels (the small
-dense solves included), after posture and torque (the rest is forward dynamics, integration,
-recording), and 4: the whole step without recording (its difference to ``dmc_step`` is the
-recording's share).
-
-Every line names the ``card``, the ``commit`` measured and, as ``env``, the ``MDCWARP_*`` throughput
-settings in force (e.g. ``MDCWARP_MARKER_ROWS``, ``MDCWARP_TRIAL_PAD``); ``--fast-math on off`` times the
-GPU step with and without CUDA fast math (``SimSettings.fast_math``, on by default; the CPU never).
+The step runs as ``Reconstruction.run`` runs it (the launch plan, :mod:`mdcwarp.sim.plan`): on a
+GPU native kernels as four launches per control step replayed from a CUDA graph, generic ones
+fused; ``--split`` adds the other launch mode. ``--stages`` adds ``dmc_stage`` rows: the GPU time
+of each of the four production kernels (dynamics terms; task levels; posture and torque;
+recording and integration), measured by Warp's kernel timing on plain launches. Every line names
+the ``card``, the ``commit`` and the throughput settings (``kernel_code``, ``fast_math``,
+``trial_pad``, ``block_dim``).
 """
 
 from __future__ import annotations
@@ -33,13 +28,14 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 import yaml
+from dynamics import bench as dynamics_chain_bench  # sibling script (its folder is on sys.path)
 
 from mdcwarp._warp import init, resolve_device, trial_major
 from mdcwarp.control import PAPER_LEVELS, TaskSpec
-from mdcwarp.data import tai_chi
-from mdcwarp.dynamics import Dynamics, alloc
+from mdcwarp.dynamics import TRIAL_PAD
+from mdcwarp.fit import tai_chi
 from mdcwarp.model import PAPER_MARKERS, build_human
-from mdcwarp.sim import Reconstruction, SimSettings, Trial
+from mdcwarp.sim import SPLIT_KERNELS, Reconstruction, SimSettings, Trial
 
 FULL41 = yaml.safe_load((Path(__file__).resolve().parents[1] / "conf" / "markers" / "full41.yaml").read_text())["levels"]
 
@@ -71,75 +67,67 @@ def timed(fn, repeats, device):
     return statistics.median(ts), min(ts)
 
 
-STAGES = {1: "dynamics terms (FK, RNEA, CRBA, LTDL)", 5: "+ marker task rows", 6: "+ their Gram-Schmidt",
-          2: "+ marker levels", 3: "+ posture, torque", 4: "whole step without recording"}
-"""Timing stages (``Reconstruction.step(profile=...)``) in the order they add up."""
-
-
-def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, profile=0, split=None, kernel_code="auto",
-             split_mode="four", fast_math=True):
-    """ns per trial-step of the whole step (profile 0) or of its first stages (profile 1-3, 5, 6:
-    one state repeated, nothing recorded or integrated; differences place the time), or of the
-    whole step without recording (profile 4). The stages start from the state the whole step
-    reaches halfway through its timing (trials moved 4 x ``frames`` capture frames into the
-    motion), so their rank and saturation are those the whole step meets."""
+def _reconstruction(device, T, levels, frames, data, kernel_code, fast_math, trial_pad):
     model = build_human()
-    rec = Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * T, device=device,
-                         sim=SimSettings(settle=0.0, chunk=max(frames, 1), init="nominal", kernel_code=kernel_code,
-                                         fast_math=fast_math))
-    rec.split_mode = split_mode
-    for kern in rec._kernels(split, profile):  # compile what this configuration launches (only that), before timing
-        wp.load_module(kern.module, device=rec.device)
+    return model, Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * T, device=device,
+                                 sim=SimSettings(settle=0.0, chunk=max(frames, 1), init="nominal",
+                                                 kernel_code=kernel_code, fast_math=fast_math, trial_pad=trial_pad))
+
+
+def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, split=None, kernel_code="auto",
+             fast_math=True, trial_pad=TRIAL_PAD):
+    """ns per trial-step of the whole step, launched as the run launches it (``split`` None) or in
+    the other mode, ``frames`` capture frames per timed launch (one CUDA graph on a GPU)."""
+    model, rec = _reconstruction(device, T, levels, frames, data, kernel_code, fast_math, trial_pad)
+    rec.plan.load(split)  # compile what this configuration launches (only that), before timing
     nsteps = frames * rec.spf
-    if profile not in (0, 4):
-        rec.step(4 * nsteps, block_dim, 0, split)  # into the motion: the whole step's state midway
     graph = None
     if str(device).startswith("cuda"):
-        rec.step(nsteps, block_dim, profile, split)
+        rec.step(nsteps, block_dim, split)
         with wp.ScopedCapture(device=rec.device) as cap:
-            rec.step(nsteps, block_dim, profile, split)
+            rec.step(nsteps, block_dim, split)
         graph = cap.graph
-    run = (lambda: wp.capture_launch(graph)) if graph is not None else (lambda: rec.step(nsteps, block_dim, profile, split))
+    run = (lambda: wp.capture_launch(graph)) if graph is not None else (lambda: rec.step(nsteps, block_dim, split))
     med, best = timed(run, repeats, rec.device)
     mem = struct_bytes(rec.mdl, rec.state, rec.work, rec.cwork, rec.tasks, rec.goals, rec.rec)
     st = rec.state.status.numpy()
     split = rec.split if split is None else split
-    extra = dict(kernel_code=rec.kernel_code, fast_math=rec.fast_math)
-    if profile:
-        extra.update(stage=profile, stage_name=STAGES[profile])
-    extra["split"] = bool(split)
-    if split:
-        extra["split_mode"] = split_mode
-    return dict(bench="dmc_step" if profile == 0 else "dmc_stage", **extra, hierarchy=name, device=rec.device, dtype="float32", trials=T, dof=model.n,
+    return dict(bench="dmc_step", kernel_code=rec.kernel_code, fast_math=rec.fast_math, split=bool(split),
+                trial_pad=trial_pad, hierarchy=name, device=rec.device, dtype="float32", trials=T, dof=model.n,
                 markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=med / (nsteps * T),
                 min_s_per_trial_step=best / (nsteps * T), trial_steps_per_s=nsteps * T / med,
                 bytes_per_trial=mem / T, steps_per_launch=nsteps, graph=graph is not None, diverged=int((st == 1).sum()),
                 repeats=repeats, block_dim=block_dim)
 
 
+def dmc_stages(device, T, levels, name, repeats, frames, data, block_dim=256, kernel_code="auto", fast_math=True,
+               trial_pad=TRIAL_PAD):
+    """GPU time per trial-step of each production split kernel (where the time goes), from Warp's
+    kernel timing over ``repeats`` x ``frames`` capture frames of plain launches, after as many
+    frames into the motion (the rank and saturation the whole step meets)."""
+    model, rec = _reconstruction(device, T, levels, frames, data, kernel_code, fast_math, trial_pad)
+    rec.plan.load(True)
+    nsteps = frames * rec.spf
+    rec.step(nsteps, block_dim, True)
+    wp.synchronize_device(rec.device)
+    wp.timing_begin(cuda_filter=wp.TIMING_KERNEL)
+    for _ in range(repeats):
+        rec.step(nsteps, block_dim, True)
+    results = wp.timing_end()
+    total = {k: 0.0 for k in SPLIT_KERNELS}
+    for r in results:
+        for k in SPLIT_KERNELS:
+            if k in r.name:
+                total[k] += 1e-3 * r.elapsed  # ms -> s
+    per = repeats * nsteps * T
+    return [dict(bench="dmc_stage", stage=k, kernel_code=rec.kernel_code, fast_math=rec.fast_math,
+                 trial_pad=trial_pad, hierarchy=name, device=rec.device, dtype="float32", trials=T, dof=model.n,
+                 markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=total[k] / per,
+                 repeats=repeats, block_dim=block_dim) for k in SPLIT_KERNELS]
+
+
 def dynamics_chain(device, T, markers, repeats, steps=20):
-    model = build_human()
-    dyn = Dynamics(model, trials=T, dtype="float32", device=device)
-    rng = np.random.default_rng(0)
-    q = dyn._arr(rng.uniform(-0.3, 0.3, (T, model.n)), (T, model.n), "q")
-    qd = dyn._arr(rng.uniform(-1, 1, (T, model.n)), (T, model.n), "qd")
-    tau = dyn._arr(rng.uniform(-1, 1, (T, model.n)), (T, model.n), "tau")
-    idx = dyn._marker_idx(markers)
-    ns = dyn.ns
-    x = alloc((T, len(idx)), ns.vec3, dyn.device)
-    xdd = alloc((T, len(idx)), ns.vec3, dyn.device)
-    J = alloc((T, 3 * len(idx), model.n), ns.scalar, dyn.device)
-    qdd = alloc((T, model.n), ns.scalar, dyn.device)
-    mk = wp.array(idx, dtype=wp.int32, device=dyn.device)
-    inputs = [dyn.mdl, dyn.model_id, q, qd, tau, dyn.work, mk, x, xdd, J, qdd]
-    wp.launch(ns.dynamics_chain_kernel, dim=T, inputs=inputs, device=dyn.device)
-    with wp.ScopedCapture(device=dyn.device) as cap:
-        for _ in range(steps):
-            wp.launch(ns.dynamics_chain_kernel, dim=T, inputs=inputs, device=dyn.device)
-    med, best = timed(lambda: wp.capture_launch(cap.graph), repeats, dyn.device)
-    return dict(bench="dynamics_chain", device=dyn.device, dtype="float32", trials=T, dof=model.n, markers=len(idx),
-                levels=0, median_s_per_trial_step=med / (steps * T), min_s_per_trial_step=best / (steps * T),
-                repeats=repeats)
+    return dynamics_chain_bench(device, T, markers, "float32", repeats, steps)
 
 
 def mujoco_warp_anchor(device, T, repeats, steps=20):
@@ -205,13 +193,13 @@ def main(argv=None):
     p.add_argument("--no-mujoco-warp", action="store_true")
     p.add_argument("--only", default=None, help="comma list of benches to run")
     p.add_argument("--block-dim", type=int, nargs="+", default=[256], help="thread-block sizes of the step kernel")
-    p.add_argument("--stages", action="store_true", help="also time the step's first stages (where the time goes)")
+    p.add_argument("--stages", action="store_true", help="also time each production kernel (where the time goes)")
     p.add_argument("--split", action="store_true", help="also time the other launch mode (fused / four kernels per "
                    "control step) than the one Reconstruction.run uses for the kernels")
-    p.add_argument("--split-mode", nargs="+", default=["four"], choices=["four", "tail"],
-                   help="split kernels (Reconstruction.split_mode): four, or tail (posture to integration as one)")
+    p.add_argument("--trial-pad", type=int, nargs="+", default=[TRIAL_PAD],
+                   help="SimSettings.trial_pad; several: each is timed")
     p.add_argument("--instances", type=int, default=1,
-                   help="separate Reconstructions per step configuration, interleaved across split modes "
+                   help="separate Reconstructions per step configuration, interleaved across the settings "
                         "(the spread between instances, beside the repeats within one)")
     p.add_argument("--kernel-code", nargs="+", default=["auto"], choices=["auto", "native", "generic"],
                    help="tree solves of the step (SimSettings.kernel_code); several: each is timed")
@@ -225,13 +213,11 @@ def main(argv=None):
     only = set(a.only.split(",")) if a.only else None
 
     card = wp.get_device(dev).name
-    env = {k: v for k, v in sorted(os.environ.items())
-           if k.startswith("MDCWARP_") and k not in ("MDCWARP_KERNEL_CACHE", "MDCWARP_COMMIT")}
     commit = source_commit()
 
     def emit(r):
-        # which card, which commit and which throughput settings (environment) gave the figure
-        r = dict(r, card=card, **({"commit": commit} if commit else {}), **({"env": env} if env else {}))
+        # which card and which commit gave the figure (the settings are in the row itself)
+        r = dict(r, card=card, **({"commit": commit} if commit else {}), warp=wp.__version__)
         rows.append(r)
         print(json.dumps(r), flush=True)
 
@@ -249,17 +235,17 @@ def main(argv=None):
                 for tc, fm in ((tc, fm == "on") for tc in a.kernel_code for fm in a.fast_math):
                     for bd in a.block_dim:
                         for inst in range(a.instances):
-                            for sm in a.split_mode:
+                            for pad in a.trial_pad:
                                 r = dmc_step(dev, T, levels, name, a.repeats, a.frames, data, bd, kernel_code=tc,
-                                             split_mode=sm, fast_math=fm)
+                                             fast_math=fm, trial_pad=pad)
                                 emit(dict(r, instance=inst) if a.instances > 1 else r)
                     if a.split:  # the other mode than the one run() uses for these kernels
                         emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0],
                                       split=tc == "generic" or trial_major(dev), kernel_code=tc, fast_math=fm))
-                    if a.stages:
-                        for stage in STAGES:
-                            emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0], stage,
-                                          kernel_code=tc, split_mode=a.split_mode[0], fast_math=fm))
+                    if a.stages and not trial_major(dev):
+                        for r in dmc_stages(dev, T, levels, name, a.repeats, a.frames, data, a.block_dim[0],
+                                            kernel_code=tc, fast_math=fm):
+                            emit(r)
     print("\nbench                        hierarchy  trials   ns/trial-step   ratio to mjw chain / step")
     for r in rows:
         if "median_s_per_trial_step" not in r:
@@ -271,18 +257,16 @@ def main(argv=None):
             rat = f"{r['median_s_per_trial_step'] / ref.get('mjw_smooth_chain', np.nan):6.2f} / " \
                   f"{r['median_s_per_trial_step'] / ref.get('mjw_step', np.nan):6.2f}"
         label = r["bench"] + (f" {r['stage']}" if "stage" in r else "") + (" split" if r.get("split") else "") + \
-            (" tail" if r.get("split_mode") == "tail" else "") + \
             (" native" if r.get("kernel_code") == "native" else "") + (" fast" if r.get("fast_math") else "")
         label += f" #{r['instance']}" if "instance" in r else ""
         print(f"{label:28s} {r.get('hierarchy', ''):9s} {r['trials']:7d} {1e9 * r['median_s_per_trial_step']:12.1f}   {rat}")
     groups = {}
     for r in rows:
         if "instance" in r:
-            key = (r["hierarchy"], r["trials"], r["kernel_code"], r.get("split_mode", "fused"), r["block_dim"],
-                   r["fast_math"])
+            key = (r["hierarchy"], r["trials"], r["kernel_code"], r["trial_pad"], r["block_dim"], r["fast_math"])
             groups.setdefault(key, []).append(1e9 * r["median_s_per_trial_step"])
     if groups:
-        print("\nover instances: hierarchy trials kernel_code split_mode block_dim fast_math  median  (min - max) "
+        print("\nover instances: hierarchy trials kernel_code trial_pad block_dim fast_math  median  (min - max) "
               "ns/trial-step")
         for key, v in groups.items():
             print(" ".join(map(str, key)), f" {statistics.median(v):.1f}  ({min(v):.1f} - {max(v):.1f})")

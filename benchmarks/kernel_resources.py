@@ -25,9 +25,9 @@ import warp as wp
 from mdcwarp._warp import init, scalar_type
 from mdcwarp.model import build_human
 from mdcwarp.sim import kernels as SK
-from mdcwarp.sim.reconstruct import native_key
+from mdcwarp.sim.plan import native_key
 
-KERNELS = ("step_kernel",) + SK.SPLIT_KERNELS + ("split_tail_kernel", "split_levels_stage_kernel")
+KERNELS = ("step_kernel",) + SK.SPLIT_KERNELS
 EIATTR_REGCOUNT, EIATTR_FRAME_SIZE, EIATTR_MIN_STACK_SIZE, EIATTR_MAX_STACK_SIZE = 0x2F, 0x11, 0x12, 0x23
 
 
@@ -84,15 +84,8 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as tmp:
         for tree, fm in ((tree, fm) for tree in a.kernel_code for fm in a.fast_math):
             fast = fm == "on"
-            if hasattr(SK, "step_kernels"):
-                K = SK.step_kernels(s, key if tree == "native" else (), fast)
-            elif fast:  # older commits (for comparisons) have no fast-math builds
-                continue
-            else:
-                K = SK.get(s, *key) if tree == "native" else SK.get(s)
+            K = SK.step_kernels(s, key if tree == "native" else (), fast)
             for k in KERNELS:
-                if not hasattr(K, k):  # older commits (for comparisons): kernels added since are absent
-                    continue
                 d = Path(tmp) / f"{k}_{tree}_{fm}"
                 path = wp.compile_aot_module(getattr(K, k).module, arch=a.arch, module_dir=str(d), use_ptx=False)[0]
                 res = cubin_resources(Path(path).read_bytes())

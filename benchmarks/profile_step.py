@@ -18,7 +18,7 @@ import yaml
 
 from mdcwarp._warp import init, resolve_device
 from mdcwarp.control import PAPER_LEVELS, TaskSpec
-from mdcwarp.data import tai_chi
+from mdcwarp.fit import tai_chi
 from mdcwarp.model import build_human
 from mdcwarp.sim import Reconstruction, SimSettings, Trial
 
@@ -31,20 +31,20 @@ def main(argv=None):
     p.add_argument("--trials", type=int, default=32768)
     p.add_argument("--hierarchy", choices=["paper", "full41"], default="paper")
     p.add_argument("--frames", type=int, default=1)
-    p.add_argument("--profile", type=int, default=0, help="step stage to stop after (0: whole step)")
     p.add_argument("--split", action="store_true", help="split kernels per control step (Reconstruction.step split=True)")
-    p.add_argument("--split-mode", default="four", choices=["four", "tail"], help="which split (Reconstruction.split_mode)")
+    p.add_argument("--lineinfo", action="store_true", help="map GPU instructions to source lines (Nsight Compute)")
     a = p.parse_args(argv)
+    if a.lineinfo:
+        wp.config.lineinfo = True  # before the kernels are built
     init()
     dev = resolve_device(a.device)
     levels = [list(x) for x in PAPER_LEVELS] if a.hierarchy == "paper" else FULL41
     rec = Reconstruction(build_human(), tai_chi(duration=2.0, device=dev), [Trial(TaskSpec(levels=levels))] * a.trials,
                          device=dev, sim=SimSettings(settle=0.0, chunk=max(a.frames, 1), init="nominal"))
-    rec.split_mode = a.split_mode
     for _ in range(2):
-        rec.step(a.frames * rec.spf, profile=a.profile, split=a.split)
+        rec.step(a.frames * rec.spf, split=a.split)
         wp.synchronize_device(rec.device)
-    print(f"profiled: {a.trials} trials x {a.frames * rec.spf} steps, hierarchy {a.hierarchy}, stage {a.profile}")
+    print(f"profiled: {a.trials} trials x {a.frames * rec.spf} steps, hierarchy {a.hierarchy}")
 
 
 if __name__ == "__main__":

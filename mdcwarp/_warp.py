@@ -1,7 +1,9 @@
 """Warp set-up kept inside the library: initialisation, kernel cache, device and dtype choice.
 
 Experiments never touch ``wp.config`` themselves (a Hydra task function that does cannot be
-pickled by the parallel launchers); they call :func:`init` with plain strings.
+pickled by the parallel launchers); they call :func:`init` with plain strings. This is the one
+module that reads the environment: ``MDCWARP_KERNEL_CACHE``, where compiled kernels are kept (it
+changes no result). Everything that changes what runs is an explicit setting.
 """
 
 from __future__ import annotations
@@ -29,8 +31,6 @@ def init(quiet: bool = True, cache_dir: str | None = None) -> None:
     cache = cache_dir or os.environ.get("MDCWARP_KERNEL_CACHE")
     if cache:
         wp.config.kernel_cache_dir = cache
-    if os.environ.get("MDCWARP_LINEINFO") == "1":  # profiling: map GPU instructions to source lines
-        wp.config.lineinfo = True
     wp.init()
     _initialised = True
 

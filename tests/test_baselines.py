@@ -8,11 +8,11 @@ import numpy as np
 import yaml
 
 from conftest import ROOT
+from mdcwarp.baselines import IKSettings, InverseKinematics
 from mdcwarp.control import TaskSpec
-from mdcwarp.data import tai_chi
+from mdcwarp.fit import tai_chi
 from mdcwarp.model import build_human
 from mdcwarp.sim import Trial
-from mdcwarp.sim.ik import IKSettings, InverseKinematics
 
 
 def test_ik_recovers_truth_with_all_markers():

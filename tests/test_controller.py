@@ -6,8 +6,9 @@ import yaml
 
 from conftest import ROOT
 from mdcwarp.control import ControllerSettings, TaskSpec
-from mdcwarp.data import MarkerData, tai_chi
+from mdcwarp.data import MarkerData
 from mdcwarp.dynamics import Dynamics
+from mdcwarp.fit import tai_chi
 from mdcwarp.model import build_human, load_markerset
 from mdcwarp.sim import Reconstruction, SimSettings, Trial
 from reference import prioritized_qdd

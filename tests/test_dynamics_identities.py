@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from mdcwarp.dynamics import Dynamics, alloc
+from mdcwarp.dynamics import TRIAL_PAD, Dynamics, alloc
 from mdcwarp.model import build_human
 
 
@@ -83,18 +83,14 @@ def test_energy_drift_first_order_and_small():
     assert 1.5 < d1 / d2 < 3.0, f"halving the step divided the drift by {d1 / d2:.2f}, not about 2"
 
 
-@pytest.mark.parametrize("pad", ["0", "32", None])
-def test_trial_minor_layout_indexes_like_trial_major(monkeypatch, pad):
-    """The GPU layout (trial index fastest, rows padded by MDCWARP_TRIAL_PAD, None: the default
-    TRIAL_PAD) built on the CPU: a kernel writing a[t, i, j] and the host copy see the same array
+@pytest.mark.parametrize("pad", [0, 32, TRIAL_PAD])
+def test_trial_minor_layout_indexes_like_trial_major(pad):
+    """The GPU layout (trial index fastest, rows padded by ``pad`` trials; TRIAL_PAD is the
+    default) built on the CPU: a kernel writing a[t, i, j] and the host copy see the same array
     as the trial-major one."""
-    if pad is None:
-        monkeypatch.delenv("MDCWARP_TRIAL_PAD", raising=False)
-    else:
-        monkeypatch.setenv("MDCWARP_TRIAL_PAD", pad)
     out = {}
     for layout in ("trial_major", "trial_minor"):
-        a = alloc((37, 3, 5), wp.float32, "cpu", layout=layout)
+        a = alloc((37, 3, 5), wp.float32, "cpu", layout=layout, pad=pad)
         wp.launch(_fill_index, dim=37, inputs=[a], device="cpu")
         out[layout] = a.numpy()
     assert out["trial_minor"].shape == (37, 3, 5)

@@ -105,13 +105,16 @@ def test_killed_job_leaves_nothing_complete(tmp_path):
 
 def test_stick_figure_animation(tmp_path):
     from mdcwarp.control import TaskSpec
-    from mdcwarp.data import tai_chi
+    from mdcwarp.dynamics import Dynamics
+    from mdcwarp.fit import tai_chi
     from mdcwarp.model import build_human
-    from mdcwarp.plot.animate import animate_trial
+    from mdcwarp.plot.animate import animate_trial, animation_frames
     from mdcwarp.sim import Reconstruction, Trial
 
     model = build_human()
     res = Reconstruction(model, tai_chi(duration=1.0), [Trial(TaskSpec())], device="cpu").run(progress=False)
-    p = animate_trial(res, model, str(tmp_path / "motion.gif"), fps=10.0)
+    frames = animation_frames(res, 0, fps=10.0)
+    seg = Dynamics(model, trials=len(frames), dtype="float64", device="cpu").segment_positions(res.q[0, frames])
+    p = animate_trial(res, frames, seg, model.segment_parent, str(tmp_path / "motion.gif"), fps=10.0)
     data = open(p, "rb").read()
     assert data[:6] in (b"GIF89a", b"GIF87a") and len(data) > 10_000

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mdcwarp.control import TaskSpec
-from mdcwarp.data import tai_chi
+from mdcwarp.fit import tai_chi
 from mdcwarp.io import SCHEMA_VERSION, read_result, write_result
 from mdcwarp.model import build_human
 from mdcwarp.sim import Reconstruction, Trial

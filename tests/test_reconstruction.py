@@ -6,8 +6,8 @@ import yaml
 
 from conftest import ROOT
 from mdcwarp.control import PAPER_LEVELS, TaskSpec
-from mdcwarp.data import tai_chi
 from mdcwarp.dynamics import Dynamics
+from mdcwarp.fit import tai_chi
 from mdcwarp.model import build_human
 from mdcwarp.sim import Reconstruction, SimSettings, Trial
 from reference import onto_markers, prioritized_qdd
@@ -171,16 +171,15 @@ def test_realtime_one_trial(paper_run):
 
 
 def test_split_step_equals_fused_step():
-    """The step as four (or three: split_mode 'tail') kernels per control step gives the same
-    numbers as the fused launch."""
+    """The step as four kernels per control step (the GPU's launch plan) gives the same numbers as
+    the fused launch."""
     model = build_human()
     data = tai_chi(duration=1.0)
     levels = yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]
     out = []
-    for split, mode in ((False, "four"), (True, "four"), (True, "tail")):
+    for split in (False, True):
         rec = Reconstruction(model, data, [Trial(TaskSpec()), Trial(TaskSpec(levels=levels))], device="cpu",
                              dtype="float64", sim=SimSettings(settle=0.0, chunk=4))
-        rec.split_mode = mode
         rec.step(3 * rec.spf, split=split)
         out.append((rec.state.q.numpy().copy(), rec.rec.q.numpy().copy(), rec.rec.bound.numpy().copy()))
     for other in out[1:]:
@@ -227,34 +226,3 @@ def test_fast_math_is_a_gpu_setting():
                            sim=SimSettings(fast_math=f)) for f in (True, False)]
     assert not recs[0].fast_math and not recs[1].fast_math
     assert recs[0].ns is recs[1].ns
-
-
-def test_timing_stage_without_recording_steps_the_same():
-    """Timing stage 4 (the whole step without recording) moves the trials exactly as the normal
-    step does and writes no record; stages 1-3, 5, 6 leave the state where it was. Inside the
-    marker levels, stage 5 takes no rank (rows only) and stage 6 the full rank of stage 2 (its
-    Gram-Schmidt) without adding to the commanded acceleration (no dense solves), fused and split."""
-    model = build_human()
-    data = tai_chi(duration=1.0)
-    out = {}
-    for profile, split in ((0, False), (4, False), (2, False), (5, False), (6, False), (5, True), (6, True)):
-        rec = Reconstruction(model, data, [Trial(TaskSpec())] * 2, device="cpu", dtype="float64",
-                             sim=SimSettings(settle=0.0, chunk=4))
-        q0 = rec.state.q.numpy().copy()
-        rec.step(2 * rec.spf, profile=profile, split=split)
-        out[profile + 10 * split] = (q0, rec.state.q.numpy().copy(), rec.state.step.numpy().copy(),
-                                     np.abs(rec.rec.q.numpy()).max(), rec.cwork.nb.numpy().copy(),
-                                     np.abs(rec.cwork.z.numpy()).max())
-    np.testing.assert_array_equal(out[4][1], out[0][1])
-    np.testing.assert_array_equal(out[4][2], out[0][2])
-    assert np.abs(out[0][1] - out[0][0]).max() > 0 and out[0][3] > 0  # it moved and recorded
-    assert out[4][3] == 0  # nothing recorded
-    for p in (2, 5, 6, 15, 16):
-        np.testing.assert_array_equal(out[p][1], out[p][0])  # the state stays put
-        assert out[p][3] == 0
-    assert (out[2][4] > 0).all() and out[2][5] > 0
-    for p in (5, 15):
-        assert (out[p][4] == 0).all()
-    for p in (6, 16):  # fused, and split (the stage's own levels kernel)
-        np.testing.assert_array_equal(out[p][4], out[2][4])
-        assert out[p][5] == 0

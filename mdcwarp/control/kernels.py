@@ -41,75 +41,10 @@ import warp as wp
 
 from .._warp import per_scalar
 from ..dynamics import kernels as DK
+from ..types import POSTURE_JOINT, structs
 
 __all__ = ["get"]
 
-def _structs(scalar):
-    """Controller structs of one scalar type (shared by every tree-specialised build)."""
-
-    @wp.struct
-    class Tasks:
-        """Marker tasks and gains, per trial (T trials, S slots, L levels, n DoFs)."""
-
-        slot_marker: wp.array2d(dtype=wp.int32)  # (T, S) model marker of each slot, slots grouped by level
-        level_start: wp.array2d(dtype=wp.int32)  # (T, L + 1) first slot of each level
-        n_levels: wp.array(dtype=wp.int32)  # (T,)
-        kp: wp.array2d(dtype=scalar)  # (T, L) [1/s^2]
-        kv: wp.array2d(dtype=scalar)  # (T, L) [1/s]
-        post_kp: wp.array(dtype=scalar)  # (T,) [1/s^2] posture stiffness (mass-weighted)
-        post_kv: wp.array(dtype=scalar)  # (T,) [1/s] posture damping
-        post_mask: wp.array(dtype=scalar)  # (n,) 1: pulled to the nominal posture, 0: only damped
-        q_nominal: wp.array2d(dtype=scalar)  # (T or 1, n) nominal posture
-        vmax: scalar  # [m/s] saturation of the position-error velocity (Kp/Kv) e
-        sr_eps: scalar  # relative eigenvalue cut-off of Lambda^-1
-        sr_damp: scalar  # relative damping of the task-space inverse
-        post_metric: int  # posture null-space metric: 1 joint (Euclidean), 0 mass (dynamically consistent)
-        jl_on: int  # joint-limit task at the top of the hierarchy
-        jl_margin: scalar  # [rad] activation margin inside the limits
-        jl_kp: scalar
-        jl_kv: scalar
-
-    @wp.struct
-    class CWork:
-        """Controller scratch (R rows per level at most, n DoFs), whitened coordinates."""
-
-        Jr: wp.array3d(dtype=scalar)  # (T, R, n) whitened rows of the level, projected in place
-        U: wp.array3d(dtype=scalar)  # (T, n, n) orthonormal basis of the higher levels (whitened)
-        lev_start: wp.array2d(dtype=wp.int32)  # (T, n + 1) first basis vector of the level of each basis vector
-        Minv: wp.array3d(dtype=scalar)  # (T, n, n) block-diagonal (R R^T)^-1 of each level (recorded frames)
-        Rc: wp.array3d(dtype=scalar)  # (T, R, R) coefficients of the level's rows on its new basis vectors
-        rn: wp.array2d(dtype=scalar)  # (T, R) residual norms^2 of the rows during pivoting
-        G: wp.array3d(dtype=scalar)  # (T, R, R) R R^T (kept part of Lambda^-1 of the level)
-        E: wp.array3d(dtype=scalar)  # (T, R, R) its Cholesky factor / eigenvalue workspace
-        V: wp.array3d(dtype=scalar)  # (T, R, R) damped factor / eigenvectors
-        ya: wp.array2d(dtype=scalar)  # (T, R) least-squares right-hand side / solution (accelerations)
-        yp: wp.array2d(dtype=scalar)  # (T, R) same for the position errors
-        eacc: wp.array2d(dtype=scalar)  # (T, R) xdd* - Jdot qdot - J qdd
-        epos: wp.array2d(dtype=scalar)  # (T, R) marker error not explained by higher levels [m]
-        z: wp.array2d(dtype=scalar)  # (T, n) whitened commanded acceleration
-        zq: wp.array2d(dtype=scalar)  # (T, n) whitened joint-error estimate
-        qdd: wp.array2d(dtype=scalar)  # (T, n) commanded acceleration (joint space)
-        dq: wp.array2d(dtype=scalar)  # (T, n) joint-error estimate Jbar_x Dx_x (joint space)
-        tmp: wp.array2d(dtype=scalar)  # (T, n)
-        tmp2: wp.array2d(dtype=scalar)  # (T, n)
-        Bw: wp.array3d(dtype=scalar)  # (T, R, n) unwhitened basis vectors of one level (recorded frames)
-        Vq: wp.array3d(dtype=scalar)  # (T, n, n) orthonormal joint-space basis of the task rows (posture)
-        nv: wp.array(dtype=wp.int32)  # (T,) its size; -1 until first built
-        sup: wp.array2d(dtype=wp.int32)  # (T, n) DoFs that move some controlled marker this step (support)
-        insup: wp.array2d(dtype=wp.int32)  # (T, n) 1 + its position in sup where a DoF is in the support, else 0
-        rlo: wp.array2d(dtype=wp.int32)  # (T, R) a row is zero outside support positions rlo..rhi-1
-        rhi: wp.array2d(dtype=wp.int32)  # (T, R)
-        ulo: wp.array2d(dtype=wp.int32)  # (T, n) the same range for each basis vector
-        uhi: wp.array2d(dtype=wp.int32)  # (T, n)
-        nsup: wp.array(dtype=wp.int32)  # (T,) support size
-        nsat: wp.array(dtype=wp.int32)  # (T,) the first nsat support DoFs are saturated: U[:nsat] spans them exactly
-        nb: wp.array(dtype=wp.int32)  # (T,) basis size (rank taken by the tasks)
-        dx2: wp.array(dtype=scalar)  # (T,) ||Dx_x||^2 [m^2]
-
-    return SimpleNamespace(Tasks=Tasks, CWork=CWork)
-
-
-structs = per_scalar(_structs)
 
 
 def _build(scalar, parent=None, leaves=()):  # noqa: C901
@@ -378,7 +313,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         gram_rhs = gram_rhs_native  # noqa: F811
 
     @wp.func
-    def resolve_level(mdl: ModelArrays, t: int, r: int, c: CWork, tasks: Tasks, report: int, stage_cut: int):
+    def resolve_level(mdl: ModelArrays, t: int, r: int, c: CWork, tasks: Tasks, report: int):
         """Resolve one level whose r whitened rows, eacc, epos and rn (the rows' squared norms,
         raw Lambda^-1 diagonal) are in place.
 
@@ -387,9 +322,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         rows on them (J~_{k|<k} = R^T U~^T); rows whose residual falls below sr_eps x the level's
         largest raw Lambda^-1 diagonal add no direction. The level's share of z is the damped
         least-squares solution U~ (R R^T + lambda^2)^-1 R e. Returns (condition number of the kept
-        part of Lambda^-1_{k|<k} (only when ``report``), rank added). ``stage_cut`` (timing stages only,
-        the result is then not the level's): 1 stops after the rows are in place, 2 after the
-        Gram-Schmidt (no small dense solves, z untouched); 0 resolves the level."""
+        part of Lambda^-1_{k|<k} (only when ``report``), rank added)."""
         n = mdl.n
         r_all = r
         Jr = c.Jr[t]
@@ -402,9 +335,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         for a in range(r):
             ref = wp.max(ref, rn[a])
         nb0 = c.nb[t]
-        # nothing is left for this level when the higher ones took every direction (or, timing
-        # stage 5, its rows are not to be resolved)
-        if nb0 >= n or stage_cut == 1:
+        if nb0 >= n:  # the higher levels took every direction: nothing is left for this one
             r = 0
         # prioritized rows J~_{k|<k}: off the higher levels' basis (project_off_basis, all rows
         # against one basis vector at a time); rows and basis vectors carry the range of support
@@ -450,7 +381,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             mgs_rows(Jr, r, p, rn, Rc[k], Un, sup, plo, phi, rlo, rhi, 1)
             k += 1
         cond = zero
-        if k > 0 and stage_cut != 2:
+        if k > 0:
             G = c.G[t]
             E = c.E[t]
             Vm = c.V[t]
@@ -538,7 +469,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 c.rn[t, r] = dot_sup(Jr[r], Jr[r], c.sup[t], 0, c.nsup[t])
                 r += 1
         if r > 0:
-            resolve_level(mdl, t, r, c, tasks, 0, 0)
+            resolve_level(mdl, t, r, c, tasks, 0)
 
     @wp.func
     def posture(mdl: ModelArrays, t: int, q: wp.array2d(dtype=scalar), qd: wp.array2d(dtype=scalar),
@@ -558,8 +489,8 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
         qn = tasks.q_nominal[t % tasks.q_nominal.shape[0]]
         kp = tasks.post_kp[t]
         kv = tasks.post_kv[t]
-        p = c.tmp[t]
-        pw = c.tmp2[t]
+        p = c.post_acc[t]
+        pw = c.post_acc_w[t]
         nb = c.nb[t]
         Lt = w.L[t]
         if c.nsat[t] >= n:  # the tasks take every direction: no null space is left
@@ -568,7 +499,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             p[i] = tasks.post_mask[i] * kp * (qn[i] - q[t, i]) - kv * qd[t, i]
         sup = c.sup[t]
         ns = c.nsup[t]
-        if tasks.post_metric != 0:
+        if tasks.post_metric == POSTURE_JOINT:
             # L^T D^1/2 keeps the support (it is ancestor-closed), so V lives there too
             V = c.Vq[t]
             if refresh != 0 or c.nv[t] < 0:

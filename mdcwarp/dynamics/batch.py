@@ -8,7 +8,6 @@ are numpy arrays with the trial axis first; SI units throughout.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 
 import numpy as np
@@ -18,7 +17,7 @@ from .._warp import init, np_dtype, resolve_device, scalar_type, trial_major
 from ..model.human import Model
 from . import kernels as K
 
-__all__ = ["Dynamics", "upload_models", "alloc", "check_same_topology"]
+__all__ = ["Dynamics", "upload_models", "alloc", "alloc_work", "check_same_topology", "TRIAL_PAD"]
 
 
 def check_same_topology(models: Sequence[Model]) -> None:
@@ -30,41 +29,30 @@ def check_same_topology(models: Sequence[Model]) -> None:
             raise ValueError(f"model variant {i} has a different marker set from variant 0: a batch shares one marker set")
 
 
-def alloc(shape: tuple, dtype, device: str, fill=None, layout: str | None = None) -> wp.array:
-    """Array of ``shape`` (trial axis first). On a GPU it is stored trial-minor and returned as a
-    transposed view, so kernels index ``a[t, ...]`` either way. ``layout`` ('trial_major' or
-    'trial_minor') overrides the device's choice (tests).
+TRIAL_PAD = 160
+"""Default pad of the trial-minor rows [trials] (``SimSettings.trial_pad``): with T a power of two
+the rows of a scratch array would be a power of two apart, so one thread's entries would all fall
+in the same cache sets and the step's speed would depend on where the allocator put the arrays."""
 
-    Trial-minor rows hold T + pad entries (``trial_pad``): with T a power of two the rows would
-    be a power of two apart, so one thread's entries would all fall in the same cache sets."""
+
+def alloc(shape: tuple, dtype, device: str, fill=None, layout: str | None = None, pad: int = TRIAL_PAD) -> wp.array:
+    """Array of ``shape`` (trial axis first). On a GPU it is stored trial-minor and returned as a
+    transposed view, so kernels index ``a[t, ...]`` either way; each trial-minor row holds
+    T + ``pad`` entries (see TRIAL_PAD). ``layout`` ('trial_major' or 'trial_minor') overrides the
+    device's choice (tests)."""
+    if pad < 0:
+        raise ValueError(f"trial pad {pad!r}: use a count of trials >= 0 (e.g. {TRIAL_PAD})")
     major = trial_major(device) if layout is None else layout == "trial_major"
     if major or len(shape) == 1:
         a = wp.zeros(shape, dtype=dtype, device=device)
     else:
         nd, T = len(shape), shape[0]
-        base = wp.zeros(tuple(shape[1:]) + (T + trial_pad(T),), dtype=dtype, device=device)
+        base = wp.zeros(tuple(shape[1:]) + (T + pad,), dtype=dtype, device=device)
         base = base[(slice(None),) * (nd - 1) + (slice(0, T),)]
         a = base.transpose((nd - 1,) + tuple(range(nd - 1)))
     if fill is not None:
         a.fill_(fill)
     return a
-
-
-TRIAL_PAD = 160
-"""Default pad of the trial-minor rows [trials]. Measured on an H100 (32k trials, fast math, four
-instances each, ns per trial-step): 41 markers 102.8-103.6 with 160, 106-110 with 32, and with
-0 one instance at 100.8 but the next three at 113.5-113.8 (the rows a power of two apart: how
-the arrays fall on the caches then depends on where the allocator puts them); paper subsets
-38.5 (0) / 38.6 (32) / 38.8 (160)."""
-
-
-def trial_pad(T: int) -> int:
-    """Unused trials at the end of each trial-minor row: ``MDCWARP_TRIAL_PAD`` if set, else
-    ``TRIAL_PAD``."""
-    pad = int(os.environ.get("MDCWARP_TRIAL_PAD", str(TRIAL_PAD)))
-    if pad < 0:
-        raise ValueError(f"MDCWARP_TRIAL_PAD={pad}: use a count of trials >= 0 (e.g. 32)")
-    return pad
 
 
 def upload_models(ns, models: Sequence[Model], device: str, gravity: float = 9.81):
@@ -107,18 +95,18 @@ def upload_models(ns, models: Sequence[Model], device: str, gravity: float = 9.8
     return mdl
 
 
-def alloc_work(ns, trials: int, n: int, device: str, mass_matrix: bool = True):
+def alloc_work(ns, trials: int, n: int, device: str, mass_matrix: bool = True, pad: int = TRIAL_PAD):
     """Scratch of the dynamics; ``mass_matrix=False`` leaves A as a placeholder (kernels that only
     need its factor, like the reconstruction step, assemble A straight into L)."""
     w = ns.Work()
     for name in ("p", "sw", "sv", "vw", "vv", "aw", "av", "fw", "fv", "h", "ch"):
-        setattr(w, name, alloc((trials, n), ns.vec3, device))
+        setattr(w, name, alloc((trials, n), ns.vec3, device, pad=pad))
     for name in ("R", "Io", "cI"):
-        setattr(w, name, alloc((trials, n), ns.mat33, device))
-    w.cm = alloc((trials, n), ns.scalar, device)
-    w.bias = alloc((trials, n), ns.scalar, device)
-    w.A = alloc((trials, n, n) if mass_matrix else (trials, 1, 1), ns.scalar, device)
-    w.L = alloc((trials, n, n), ns.scalar, device)
+        setattr(w, name, alloc((trials, n), ns.mat33, device, pad=pad))
+    w.cm = alloc((trials, n), ns.scalar, device, pad=pad)
+    w.bias = alloc((trials, n), ns.scalar, device, pad=pad)
+    w.A = alloc((trials, n, n) if mass_matrix else (trials, 1, 1), ns.scalar, device, pad=pad)
+    w.L = alloc((trials, n, n), ns.scalar, device, pad=pad)
     return w
 
 

@@ -18,67 +18,20 @@ Shapes use T trials, n DoFs (links), M markers, V model variants (``model_id[t]`
 """
 
 # no `from __future__ import annotations`: Warp resolves the closure types in annotations eagerly
-import os
 from types import SimpleNamespace
 
 import warp as wp
 
 from .._warp import per_scalar
+from ..types import HINGE, structs
 
-__all__ = ["get", "get_tree", "HINGE", "SLIDE"]
+__all__ = ["get", "get_tree"]
 
-HINGE = 0
-SLIDE = 1
 
 def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp code generic
-    vec3 = wp.types.vector(3, scalar)
-    mat33 = wp.types.matrix((3, 3), scalar)
-
-    @wp.struct
-    class ModelArrays:
-        """Model on the device. n links, M markers, V variants (one per distinct scaling)."""
-
-        parent: wp.array(dtype=wp.int32)  # (n,) parent link, -1 = world
-        jtype: wp.array(dtype=wp.int32)  # (n,) HINGE / SLIDE
-        axis: wp.array(dtype=vec3)  # (n,) joint axis in the link frame
-        pos0: wp.array2d(dtype=vec3)  # (V, n) [m] link origin in the parent frame at q = 0
-        mass: wp.array2d(dtype=scalar)  # (V, n) [kg]
-        com: wp.array2d(dtype=vec3)  # (V, n) [m] CoM in the link frame
-        inertia: wp.array2d(dtype=mat33)  # (V, n) [kg m^2] about the CoM, link frame
-        marker_link: wp.array(dtype=wp.int32)  # (M,) -1 = fixed to the world
-        marker_offset: wp.array2d(dtype=vec3)  # (V, M) [m] in the link frame
-        q_lower: wp.array(dtype=scalar)  # (n,)
-        q_upper: wp.array(dtype=scalar)  # (n,)
-        keep: wp.array(dtype=wp.int32)  # (n,) 1 where dynamics_terms stores the link's pose and
-        # velocities (links with markers, parents other than of the next link), 0 elsewhere
-        body: wp.array(dtype=wp.int32)  # (n,) 1 where the link has mass (any variant) or is such a
-        # parent: its own spatial force and inertia are stored; 0: massless, they are zero
-        gravity: vec3  # [m/s^2], e.g. (0, 0, -9.81)
-        n: int
-        nmarkers: int
-
-    @wp.struct
-    class Work:
-        """Per-trial scratch of the dynamics (layout chosen by the host: trial-major on CPU)."""
-
-        R: wp.array2d(dtype=mat33)  # (T, n) link orientation (world)
-        p: wp.array2d(dtype=vec3)  # (T, n) [m] link origin (world)
-        sw: wp.array2d(dtype=vec3)  # (T, n) motion subspace, angular
-        sv: wp.array2d(dtype=vec3)  # (T, n) motion subspace, linear
-        vw: wp.array2d(dtype=vec3)  # (T, n) spatial velocity, angular [rad/s]
-        vv: wp.array2d(dtype=vec3)  # (T, n) spatial velocity, linear [m/s]
-        aw: wp.array2d(dtype=vec3)  # (T, n) spatial bias acceleration (qdd = 0, with gravity)
-        av: wp.array2d(dtype=vec3)  # (T, n)
-        fw: wp.array2d(dtype=vec3)  # (T, n) spatial force, moment [N m]
-        fv: wp.array2d(dtype=vec3)  # (T, n) spatial force, force [N]
-        h: wp.array2d(dtype=vec3)  # (T, n) [kg m] first moment m c of each link (world)
-        Io: wp.array2d(dtype=mat33)  # (T, n) [kg m^2] rotational inertia about the world origin
-        cm: wp.array2d(dtype=scalar)  # (T, n) composite mass
-        ch: wp.array2d(dtype=vec3)  # (T, n) composite first moment
-        cI: wp.array2d(dtype=mat33)  # (T, n) composite rotational inertia about the origin
-        A: wp.array3d(dtype=scalar)  # (T, n, n) joint-space mass matrix
-        L: wp.array3d(dtype=scalar)  # (T, n, n) its L^T D L factor (tree-sparse, in place)
-        bias: wp.array2d(dtype=scalar)  # (T, n) b + g [N m or N]
+    S = structs(scalar)
+    vec3, mat33 = S.vec3, S.mat33
+    ModelArrays, Work = S.ModelArrays, S.Work
 
     zero = scalar(0.0)
     one = scalar(1.0)
@@ -117,7 +70,7 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
         Ri = Rp
         sw = vec3(zero)
         sv = z
-        if mdl.jtype[i] == 0:
+        if mdl.jtype[i] == HINGE:
             Ri = Rp * rot_axis(ax, qi)
             sw = z
             sv = wp.cross(o, z)
@@ -571,7 +524,7 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
             dzq[row + c] = b[c]
             nrm[row + c] = n2[c]
 
-    # ---------------------------------------------------------------- kernels (tests, API, benchmarks)
+    # ---------------------------------------------------------------- kernels (the Dynamics API and tests)
 
     @wp.kernel(enable_backward=False, module="unique")
     def kinematics_kernel(mdl: ModelArrays, model_id: wp.array(dtype=wp.int32), q: wp.array2d(dtype=scalar),
@@ -650,28 +603,6 @@ def _build(scalar):  # noqa: C901 - one closure per scalar type keeps the Warp c
                 qd[t, i] = qd[t, i] + dt * qdd[t, i]
                 q[t, i] = q[t, i] + dt * qd[t, i]
 
-    @wp.kernel(enable_backward=False, module="unique")
-    def dynamics_chain_kernel(mdl: ModelArrays, model_id: wp.array(dtype=wp.int32), q: wp.array2d(dtype=scalar),
-                              qd: wp.array2d(dtype=scalar), tau: wp.array2d(dtype=scalar), w: Work,
-                              markers: wp.array(dtype=wp.int32), x_out: wp.array2d(dtype=vec3),
-                              xdd_out: wp.array2d(dtype=vec3), J_out: wp.array3d(dtype=scalar),
-                              qdd: wp.array2d(dtype=scalar)):
-        """The benchmarked chain: FK + marker Jacobians and Jdot qdot + A + bias + factor + solve."""
-        t = wp.tid()
-        v = model_id[t]
-        dynamics_terms(mdl, v, t, q, qd, w, w.L[t])  # A's lower tree entries straight into the factor's storage
-        Jt = J_out[t]
-        for k in range(markers.shape[0]):
-            m = markers[k]
-            x, xd, xdd = marker_kinematics(mdl, v, t, m, w)
-            x_out[t, k] = x
-            xdd_out[t, k] = xdd
-            marker_jacobian(mdl, t, m, x, w, Jt, 3 * k)
-        ltdl_inplace(mdl, w.L[t])
-        for i in range(mdl.n):
-            qdd[t, i] = tau[t, i] - w.bias[t, i]
-        ltdl_solve(mdl, w.L[t], qdd[t])
-
     return SimpleNamespace(**{k: v for k, v in locals().items() if not k.startswith("_")})
 
 
@@ -722,12 +653,6 @@ def _build_tree(scalar, parent: tuple, leaves: tuple = ()):
         leaf = mdl.marker_link[m]
         if marker_rows_native(w.sw[t], w.sv[t], x, Lt, leaf, J, row, z, zq, dz, dzq, nrm) == 0:
             generic_marker_rows(mdl, t, m, x, w, Lt, J, row, z, zq, dz, dzq, nrm)
-
-    # Throughput experiment, read when the kernels are first built: MDCWARP_MARKER_ROWS=generic
-    # keeps the run-time path walks for the marker rows in an otherwise native build (sm_90:
-    # the native rows take the levels kernel from 228 registers, no spill, to 255 + 0.43 KB).
-    if os.environ.get("MDCWARP_MARKER_ROWS") == "generic":
-        marker_rows = generic_marker_rows  # noqa: F811
 
     @wp.func
     def ltdl_inplace(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar)):

@@ -10,9 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
+from ..baselines.ik import IKSettings
 from ..control.tasks import ControllerSettings, TaskSpec
-from ..sim.ik import IKSettings
-from ..sim.reconstruct import SimSettings
+from ..sim.settings import SimSettings
 
 __all__ = ["ModelConf", "MarkersConf", "GainsConf", "DataConf", "SolverConf", "SweepConf", "TrackConf",
            "register_configs"]

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..control.tasks import TaskSpec
-from ..sim.reconstruct import Trial
+from ..sim.settings import Trial
 
 __all__ = ["hierarchy_label", "ordered_partitions", "hierarchies", "expand_trials"]
 

@@ -17,10 +17,11 @@ import numpy as np
 from ..control.tasks import ControllerSettings
 from ..data.markerdata import MarkerData
 from ..data.readers import read_markers
-from ..data.synthetic import tai_chi
+from ..fit.scaling import register_markers, scale_and_register, scaled_copy
+from ..fit.synthetic import tai_chi
 from ..model.human import Model, build_human
-from ..model.scaling import register_markers, scale_and_register, scaled_copy
-from ..sim.reconstruct import Reconstruction, SimSettings
+from ..sim.reconstruct import Reconstruction
+from ..sim.settings import SimSettings
 from .sweep import expand_trials, hierarchy_label
 
 __all__ = ["run_track", "build_job", "make_solver", "model_from_config", "data_from_config", "settings_from_config", "summarize"]
@@ -142,7 +143,7 @@ def make_solver(cfg: dict, models, data, trials):
     sc = cfg.get("solver", {})
     dev, dt = cfg.get("device", "auto"), cfg.get("dtype", "float32")
     if sc.get("name", "dmc") == "ik":
-        from ..sim.ik import IKSettings, InverseKinematics
+        from ..baselines.ik import IKSettings, InverseKinematics
 
         ik = IKSettings(iters=int(sc.get("iterations", IKSettings.iters)), damping=float(sc.get("ik_damping", IKSettings.damping)),
                         cutoff_hz=None if sc.get("cutoff_hz") is None else float(sc["cutoff_hz"]))
@@ -257,10 +258,16 @@ def run_track(cfg: dict, outdir: str, config_yaml: str = "", overrides: list[str
     figs.append(write_mot(os.path.join(outdir, f"motion_trial{pt}.mot"), result.time, result.q[k], result.dof_names,
                           models[trials[pt].model].dof_type, name=f"mdcwarp trial {pt}"))
     if cfg.get("animate", False):
-        from ..plot.animate import animate_trial
+        from ..dynamics import Dynamics
+        from ..plot.animate import animate_trial, animation_frames
 
-        figs.append(animate_trial(result, models[trials[pt].model], os.path.join(outdir, f"motion_trial{pt}.gif"), k,
-                                  float(cfg.get("animate_fps", 15.0))))
+        fps = float(cfg.get("animate_fps", 15.0))
+        model = models[trials[pt].model]
+        frames = animation_frames(result, k, fps)
+        segments = Dynamics(model, trials=len(frames), dtype="float64", device="cpu").segment_positions(
+            result.q[k, frames].astype(np.float64))
+        figs.append(animate_trial(result, frames, segments, model.segment_parent,
+                                  os.path.join(outdir, f"motion_trial{pt}.gif"), k, fps))
     ok = sum(r["status"] == "ok" for r in rows)
     log.info("%d/%d trial(s) ok; %.1f s wall for %d trial(s) (%.3g s per trial-step, compile %.1f s)", ok, len(rows),
              result.info["wall_time"], len(rows), result.info["seconds_per_trial_step"], result.info["compile_time"])

@@ -11,11 +11,12 @@ crash never leaves a truncated file under the final name.
 from __future__ import annotations
 
 import os
-import warnings
 from importlib import metadata
 
 import h5py
 import numpy as np
+
+from ..result import Result, frame_metrics
 
 __all__ = ["SCHEMA_VERSION", "write_result", "read_result", "read_trials", "VARIABLES", "FRAME_VARIABLES", "ResultWriter"]
 
@@ -108,20 +109,15 @@ class ResultWriter:
         """Frames [f0, f1) of the time variables present in ``arrays`` ((T, f1 - f0, ...) each);
         marker_error, dq_max and dq_min are derived when not given."""
         arrays = dict(arrays)
-        with np.errstate(invalid="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            if "marker_error" not in arrays and "marker_tracked" in arrays:
-                arrays["marker_error"] = np.linalg.norm(arrays["marker_tracked"] - arrays["marker_goal"], axis=-1)
-            if "dq_max" not in arrays and "dq" in arrays:
-                arrays["dq_max"] = np.nanmax(arrays["dq"], axis=-1)
-                arrays["dq_min"] = np.nanmin(arrays["dq"], axis=-1)
+        if "marker_error" not in arrays and {"marker_tracked", "marker_goal", "dq"} <= arrays.keys():
+            arrays.update(frame_metrics(arrays["marker_tracked"], arrays["marker_goal"], arrays["dq"]))
         for name in FRAME_VARIABLES:
             if name in arrays and arrays[name] is not None:
                 self.f[name][:, f0:f1] = arrays[name]
 
     def close(self, result, config_yaml: str = "", attrs: dict | None = None) -> str:
         """Per-trial variables (status, parameters, hierarchy, controlled levels, q_true) and root
-        attributes from ``result`` (a :class:`mdcwarp.sim.Result`; its frame arrays may be None)."""
+        attributes from ``result`` (a :class:`mdcwarp.result.Result`; its frame arrays may be None)."""
         f = self.f
         str_t = h5py.string_dtype()
         if getattr(result, "q_true", None) is not None:
@@ -171,7 +167,7 @@ class ResultWriter:
 
 
 def write_result(path: str, result, config_yaml: str = "", attrs: dict | None = None, compression: str = "gzip") -> str:
-    """Write a :class:`mdcwarp.sim.Result` held in memory to ``path`` (atomically). Returns the path."""
+    """Write a :class:`mdcwarp.result.Result` held in memory to ``path`` (atomically). Returns the path."""
     T, F, n = result.q.shape
     w = ResultWriter(path, T, result.time, result.dof_names, result.marker_names, result.level_error.shape[2],
                      result.q.dtype, compression)
@@ -200,9 +196,8 @@ def read_result(path: str) -> dict:
 
 
 def read_trials(path: str, trial_objs, index):
-    """A :class:`~mdcwarp.sim.reconstruct.Result` holding the trials ``index`` of a results file
+    """A :class:`~mdcwarp.result.Result` holding the trials ``index`` of a results file
     (``trial_objs`` their :class:`Trial` objects), e.g. for the figures of a streamed run."""
-    from ..sim.reconstruct import Result
 
     idx = list(index)
     with h5py.File(path, "r") as f:

@@ -9,18 +9,22 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import animation  # noqa: E402
 
-__all__ = ["animate_trial"]
+__all__ = ["animation_frames", "animate_trial"]
 
 
-def animate_trial(result, model, path: str, trial: int = 0, fps: float = 15.0, max_frames: int = 600) -> str:
-    """Write an animation of ``trial`` to ``path`` (.gif through Pillow, .mp4 through ffmpeg)."""
-    from ..dynamics import Dynamics
-
+def animation_frames(result, trial: int = 0, fps: float = 15.0, max_frames: int = 600) -> np.ndarray:
+    """Indices of the recorded frames of ``trial`` an animation at ``fps`` shows (finite ones)."""
     step = max(1, int(round((1.0 / np.diff(result.time[:2])[0]) / fps)))
-    frames = np.flatnonzero(np.isfinite(result.q[trial, :, 0]))[::step][:max_frames]
-    dyn = Dynamics(model, trials=len(frames), dtype="float64", device="cpu")
-    seg = dyn.segment_positions(result.q[trial, frames].astype(np.float64))  # (K, nseg, 3)
-    bones = [(int(p), s) for s, p in enumerate(model.segment_parent) if p >= 0]
+    return np.flatnonzero(np.isfinite(result.q[trial, :, 0]))[::step][:max_frames]
+
+
+def animate_trial(result, frames: np.ndarray, segments: np.ndarray, segment_parent, path: str, trial: int = 0,
+                  fps: float = 15.0) -> str:
+    """Write an animation of ``trial`` to ``path`` (.gif through Pillow, .mp4 through ffmpeg):
+    ``frames`` from :func:`animation_frames`, ``segments`` (K, nseg, 3) [m] the segment origins
+    at those frames (``Dynamics.segment_positions``), ``segment_parent`` the model's tree."""
+    seg = segments
+    bones = [(int(p), s) for s, p in enumerate(segment_parent) if p >= 0]
     goal = result.marker_goal[trial, frames]
     tracked = result.marker_tracked[trial, frames]
     ctrl = result.controlled[trial] > 0

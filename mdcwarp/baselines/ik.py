@@ -21,10 +21,11 @@ from ..data.markerdata import MarkerData
 from ..data.trajectory import spline_goals
 from ..dynamics import kernels as DK
 from ..dynamics.batch import Dynamics, alloc, alloc_work, check_same_topology, upload_models
+from ..fit.initial import least_squares_posture, rigid_yaw_start
 from ..model.human import Model
+from ..result import Result, frame_metrics, trials_q_true
+from ..sim.settings import Trial
 from . import ik_kernels as IK
-from .initial import least_squares_posture, rigid_yaw_start
-from .reconstruct import Result, Trial, trials_q_true
 
 __all__ = ["IKSettings", "InverseKinematics"]
 
@@ -143,26 +144,27 @@ class InverseKinematics:
 
     def _result(self, Q, X, wall) -> Result:
         m0 = self.models[0]
-        T, F, n, M = self.T, self.F, self.n, self.M
+        T, F = self.T, self.F
         rate = self.data[0].rate
         goal = np.where(self.valid_np[[tr.data for tr in self.trials]][..., None],
                         self.targets_np[[tr.data for tr in self.trials]], np.nan).astype(self.dtype)
-        err = np.linalg.norm(X - goal, axis=-1)
+        dq = np.full_like(Q, np.nan)
+        derived = frame_metrics(X, goal, dq)
+        err = derived["marker_error"]
         qd = np.gradient(Q, 1.0 / rate, axis=1) if F > 2 else np.zeros_like(Q)
         with np.errstate(invalid="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             used = self.weights_np[:, None, :] > 0
             lev = np.sqrt(np.nanmean(np.where(used, err, np.nan) ** 2, axis=2))[..., None]
-        nanF = np.full((T, F), np.nan, self.dtype)
         controlled = (self.weights_np > 0).astype(np.int32)
         q_true = trials_q_true(self.data, self.trials, m0, F)
         status = ["ok" if np.all(np.isfinite(Q[t])) else "diverged" for t in range(T)]
         info = dict(wall_time=wall, solver="ik", iters=self.s.iters, device=self.device,
                     dtype=np.dtype(self.dtype).name, trials=T, frames_per_second=F * T / wall,
                     seconds_per_trial_step=wall / (F * T), realtime_factor=(F - 1) / rate / wall, compile_time=0.0)
-        return Result(time=np.arange(F) / rate, q=Q, qd=qd, torque=np.full_like(Q, np.nan), dq=np.full_like(Q, np.nan),
-                      marker_tracked=X, marker_goal=goal, marker_error=err, level_error=lev,
-                      level_cond=np.full_like(lev, np.nan), dq_bound=nanF, dq_max=nanF, dq_min=nanF,
+        return Result(time=np.arange(F) / rate, q=Q, qd=qd, torque=np.full_like(Q, np.nan), dq=dq,
+                      marker_tracked=X, marker_goal=goal, level_error=lev, level_cond=np.full_like(lev, np.nan),
+                      dq_bound=np.full((T, F), np.nan, self.dtype), **derived,
                       rank=np.zeros((T, F), np.int32), status=status, controlled=controlled,
                       dof_names=list(m0.dof_names), marker_names=list(m0.marker_names), trials=self.trials,
                       q_true=q_true, info=info)

@@ -15,6 +15,7 @@ import warp as wp
 from .._warp import per_scalar
 from ..control import kernels as CK
 from ..dynamics import kernels as DK
+from ..types import structs
 
 __all__ = ["get"]
 
@@ -23,15 +24,8 @@ def _build(scalar):  # noqa: C901
     C = CK.get(scalar)
     vec3 = D.vec3
     ModelArrays, Work = D.ModelArrays, D.Work
+    IKWork = structs(scalar).IKWork
     zero = scalar(0.0)
-
-    @wp.struct
-    class IKWork:
-        H: wp.array3d(dtype=scalar)  # (T, n, n) normal matrix
-        Lc: wp.array3d(dtype=scalar)  # (T, n, n) its Cholesky factor
-        g: wp.array2d(dtype=scalar)  # (T, n) gradient / step
-        qprev: wp.array2d(dtype=scalar)  # (T, n)
-        qd0: wp.array2d(dtype=scalar)  # (T, n) zero velocities for the kinematics
 
     @wp.kernel(enable_backward=False, module="unique")
     def ik_kernel(mdl: ModelArrays, model_id: wp.array(dtype=wp.int32), data_id: wp.array(dtype=wp.int32),

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..dynamics.batch import Dynamics
 
-__all__ = ["least_squares_posture"]
+__all__ = ["least_squares_posture", "rigid_yaw_start", "start_postures"]
 
 
 def least_squares_posture(dyn: Dynamics, targets: np.ndarray, weights: np.ndarray, q0: np.ndarray,
@@ -136,3 +136,41 @@ def rigid_yaw_start(dyn: Dynamics, targets: np.ndarray, weights: np.ndarray) -> 
         q[t, :3] = wb - Rz @ wa
         q[t, 3] = yaw
     return q
+
+
+def start_postures(models, trials, first_goals: np.ndarray, first_valid: np.ndarray, init: str, device: str,
+                   log=None) -> tuple[np.ndarray, np.ndarray | None]:
+    """(T, n) start posture of every trial (``SimSettings.init``), computed once per distinct
+    (model variant, data item, controlled markers) and shared by the trials that have it.
+
+    ``first_goals`` (D, M, 3) [m] and ``first_valid`` (D, M) are the first-frame goals of each
+    data item on the model's marker list. Returns (q, RMS residual [m] per distinct start, or
+    None when no fit ran)."""
+    m0 = models[0]
+    keys = []
+    for tr in trials:
+        used = tuple(sorted(m for lev in tr.tasks.levels for m in lev)) if init != "lsq" else ()
+        keys.append((tr.model, tr.data, used))
+    uniq = list(dict.fromkeys(keys))
+    first = [keys.index(k) for k in uniq]
+    q = np.zeros((len(uniq), m0.n))
+    rms = None
+    if not (init == "nominal" and m0.root != "floating"):
+        dyn = Dynamics(models, trials=len(uniq), model_id=[k[0] for k in uniq], dtype="float64", device=device)
+        targets = first_goals[[k[1] for k in uniq]]  # (U, M, 3)
+        use = first_valid[[k[1] for k in uniq]].copy()  # (U, M)
+        if init in ("nominal", "lsq_controlled"):
+            controlled = np.zeros_like(use)
+            for u, t in enumerate(first):
+                tr = trials[t]
+                controlled[u, [m0.marker_names.index(m) for lev in tr.tasks.levels for m in lev]] = True
+            use &= controlled
+        if m0.root == "floating":  # turn and move the root onto the markers used (rigid, about the vertical)
+            q = rigid_yaw_start(dyn, targets, use.astype(float))
+        if init != "nominal":
+            q, rms = least_squares_posture(dyn, targets, use.astype(float), q)
+            if log is not None:
+                log.info("start posture: least squares on the first frame (%s markers), RMS residual %.2f mm (median "
+                         "over %d distinct start(s))", "controlled" if init == "lsq_controlled" else "all present",
+                         1e3 * float(np.median(rms)), len(uniq))
+    return q[[uniq.index(k) for k in keys]], rms

@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..data.markerdata import MarkerData
+from ..dynamics import Dynamics
 from ..model.human import Model, build_human
-from .markerdata import MarkerData
 
 __all__ = ["tai_chi_q", "tai_chi"]
 
@@ -93,8 +94,6 @@ def tai_chi(
         gaps: number of gaps to cut (each in a random marker, NaN for ``gap_length`` seconds).
         seed: random seed for noise and gaps.
     """
-    from ..dynamics import Dynamics  # noqa: PLC0415 (keeps data import light)
-
     if duration <= 0 or rate <= 0:
         raise ValueError(f"duration [s] and rate [Hz] must be positive, got {duration}, {rate}")
     if noise_mm < 0:

@@ -11,12 +11,14 @@
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..data.markerdata import MarkerData
-from .human import Model, build_human
+from ..dynamics import Dynamics
+from ..model.human import Model, build_human
+from .initial import least_squares_posture, rigid_yaw_start
 
 __all__ = ["SCALE_PAIRS", "ScalingReport", "estimate_scaling", "register_markers", "scale_and_register", "scaled_copy"]
 
@@ -67,8 +69,6 @@ def _mean_static(data: MarkerData, labels) -> np.ndarray:
 def estimate_scaling(generic: Model, static: MarkerData, markerset: str, mass: float | None = None,
                      sex: str | None = None) -> tuple[Model, ScalingReport]:
     """Scaled model from marker-pair distances of the static frames (mean over frames)."""
-    from ..dynamics import Dynamics
-
     pairs = SCALE_PAIRS.get(markerset, {})
     if not pairs:
         raise ValueError(f"no scaling marker pairs for marker set {markerset!r}: known {sorted(SCALE_PAIRS)}")
@@ -103,8 +103,6 @@ def scaled_copy(model: Model, stature_factor: float = 1.0, segment_scale: dict |
     """``model`` with stature x ``stature_factor``, segment factors overridden and body mass
     ``mass`` [kg] (default: the model's x factor^3); its (possibly registered) marker offsets move
     with their segments."""
-    from dataclasses import replace
-
     seg = {**model.segment_scale, **dict(segment_scale or {})}
     k = float(stature_factor)
     new = build_human(model.stature * k, mass if mass is not None else model.body_mass * k ** 3, model.sex, model.root,
@@ -124,11 +122,6 @@ def scaled_copy(model: Model, stature_factor: float = 1.0, segment_scale: dict |
 def register_markers(model: Model, static: MarkerData, markers=None) -> tuple[Model, float, float]:
     """Fit the model to the static frames and move each marker's offset to the data.
     Returns (registered model, RMS before [m], RMS after [m]) over the static frames."""
-    from dataclasses import replace
-
-    from ..dynamics import Dynamics
-    from ..sim.initial import least_squares_posture, rigid_yaw_start
-
     names = [m for m in (markers or model.marker_names) if m in static.labels]
     idx_model = model.marker_index(names)
     F = static.nframes

@@ -1,0 +1,92 @@
+"""What a batch is made of: the trials and the stepping settings (host data only)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..control.tasks import TaskSpec
+from ..dynamics.batch import TRIAL_PAD
+from ..types import KERNEL_CODES
+
+__all__ = ["Trial", "SimSettings", "START_POSTURES", "NOMINAL_POSTURES"]
+
+START_POSTURES = ("lsq", "lsq_controlled", "nominal")
+NOMINAL_POSTURES = ("initial", "zero")
+
+
+@dataclass
+class Trial:
+    """One trial of a batch: which model variant, which data item, which hierarchy and gains.
+    ``params`` holds the sweep coordinates of the trial (written to the results)."""
+
+    tasks: TaskSpec = field(default_factory=TaskSpec)
+    model: int = 0
+    data: int = 0
+    params: dict = field(default_factory=dict)
+
+
+@dataclass
+class SimSettings:
+    """Stepping settings (every one is recorded with the results).
+
+    Attributes:
+        dt: target control step [s]; the step used divides the capture period exactly
+            (1/60 s -> 17 steps of 0.980 ms for dt = 1 ms).
+        settle: settle phase before t = 0 [s].
+        chunk: capture frames recorded per launch (device memory for records scales with it).
+        qd_limit: a joint speed above this [rad/s or m/s] (or a NaN) flags the trial as diverged.
+        cutoff_hz: low-pass cut-off for the goal trajectories [Hz] (None: interpolate the samples).
+        max_gap: gaps up to this long [s] are spline-filled; longer ones drop their task rows.
+        gravity: [m/s^2].
+        init: start posture: 'lsq' (one-off least squares on every marker of the first frame),
+            'lsq_controlled' (only the controlled markers) or 'nominal' (zero pose, root moved
+            onto the controlled markers' centroid).
+        nominal: target of the posture task: 'initial' (the start posture; all coordinates) or
+            'zero' (the upright zero pose; the floating root only damped).
+        kernel_code: how the step walks the skeleton in its tree solves (mass-matrix factor and
+            solve, whitening, marker rows): 'native' compiles them for this skeleton (and the
+            links that carry markers) as straight-line code and unrolls the support loops (one
+            kernel build per skeleton; on a GPU the step then runs as four kernels per control
+            step, replayed from a CUDA graph); 'generic' walks the parent array at run time in one
+            fused kernel (one build for every skeleton). 'auto' = 'native'. Same results to
+            rounding. Throughput of both: ``benchmarks/README.md``.
+        fast_math: on a GPU, compile the step with CUDA fast math (single precision: denormals
+            flushed to zero, division and square root to about 2 ulp instead of exactly rounded);
+            the motion differs by float32 rounding (tests/test_gpu.py). The CPU step never uses it.
+        trial_pad: on a GPU, unused trials at the end of each trial-minor row of the scratch
+            arrays, so that rows are not a power of two apart (see ``dynamics.batch.TRIAL_PAD``).
+    """
+
+    dt: float = 1e-3
+    settle: float = 1.0
+    chunk: int = 256
+    qd_limit: float = 100.0
+    cutoff_hz: float | None = None
+    max_gap: float = 0.1
+    gravity: float = 9.81
+    init: str = "lsq"
+    nominal: str = "initial"
+    kernel_code: str = "auto"
+    fast_math: bool = True
+    trial_pad: int = TRIAL_PAD
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first setting out of its range."""
+        if not (self.dt > 0 and np.isfinite(self.dt)):
+            raise ValueError(f"sim.dt must be a positive step [s], got {self.dt!r}")
+        if self.settle < 0:
+            raise ValueError(f"sim.settle must be >= 0 [s], got {self.settle!r}")
+        if self.init not in START_POSTURES:
+            raise ValueError(f"sim.init={self.init!r}: use one of {', '.join(START_POSTURES)}")
+        if self.nominal not in NOMINAL_POSTURES:
+            raise ValueError(f"sim.nominal={self.nominal!r}: use one of {', '.join(NOMINAL_POSTURES)}")
+        if self.kernel_code not in KERNEL_CODES:
+            raise ValueError(f"sim.kernel_code={self.kernel_code!r}: use one of {', '.join(KERNEL_CODES)}")
+        if not isinstance(self.fast_math, (bool, np.bool_)):
+            raise ValueError(f"sim.fast_math={self.fast_math!r}: use true or false")
+        if self.chunk < 1:
+            raise ValueError(f"sim.chunk must be >= 1 frame, got {self.chunk!r}")
+        if not isinstance(self.trial_pad, (int, np.integer)) or self.trial_pad < 0:
+            raise ValueError(f"sim.trial_pad={self.trial_pad!r}: use a count of trials >= 0")
