@@ -1,5 +1,4 @@
-# Servo gains per level (a scalar applies to every level): xdd* = xdd_d + kv (xd_d - xd) + kp (x_d - x)
-kp: 400.0          # [1/s^2]
-kv: 40.0           # [1/s]  (critically damped with kp = 400)
-posture_kp: 400.0  # [1/s^2] null-space posture stiffness (joint-metric projection)
-posture_kv: 40.0   # [1/s]   null-space posture damping (critical with posture_kp = 400)
+# Servo gains per level (a scalar applies to every level): xdd* = xdd_d + kv (xd_d - xd) + kp (x_d - x).
+# Keys and their defaults: GainsConf in mdcwarp/experiment/config.py (from mdcwarp.control.TaskSpec).
+#   kp [1/s^2], kv [1/s] (one value or one per level), posture_kp [1/s^2] and posture_kv [1/s]
+#   (null-space posture stiffness and damping)

@@ -18,13 +18,10 @@ class WarmKernels(Callback):
     def on_multirun_start(self, config, **kwargs) -> None:
         from omegaconf import OmegaConf
 
-        from .track import model_from_config
+        from .track import job_config, model_from_config
         from .warm import warm_kernels
 
-        dtype = str(config.get("dtype", "float32"))
-        device = str(config.get("device", "auto"))
-        model = model_from_config(OmegaConf.to_container(config.get("model", {}), resolve=True) or {})
-        code = str(config.get("solver", {}).get("kernel_code", "auto"))
-        fast = bool(config.get("solver", {}).get("fast_math", True))
-        secs = warm_kernels(dtype, device, model, code, fast)
-        log.info("kernel cache warm (%s on %s): %.1f s", dtype, device, secs)
+        cfg = job_config(OmegaConf.masked_copy(config, [k for k in config if k != "hydra"]))
+        secs = warm_kernels(cfg.dtype, cfg.device, model_from_config(cfg.model), cfg.solver.kernel_code,
+                            cfg.solver.fast_math)
+        log.info("kernel cache warm (%s on %s): %.1f s", cfg.dtype, cfg.device, secs)

@@ -12,11 +12,12 @@ import json
 import logging
 import os
 import warnings
+from dataclasses import replace
 
 import numpy as np
 
 from .opensim_ik import opensim_available, run_opensim_ik
-from .track import build_job, make_solver
+from .track import build_job, job_config, make_solver
 
 __all__ = ["run_compare", "solver_metrics"]
 
@@ -87,16 +88,17 @@ def _plot(metrics: dict, outdir: str) -> list[str]:
     return paths
 
 
-def run_compare(cfg: dict, outdir: str, config_yaml: str = "") -> dict:
+def run_compare(cfg, outdir: str, config_yaml: str = "") -> dict:
     """Run direct marker control and IK on the configured trials; write both result files,
     ``compare.json`` and the comparison figures into ``outdir``."""
     from ..io.hdf5 import write_result
 
+    cfg = job_config(cfg)
     os.makedirs(outdir, exist_ok=True)
     models, data, trials = build_job(cfg)
     metrics = {}
     for name in ("dmc", "ik"):
-        c = {**cfg, "solver": {**cfg.get("solver", {}), "name": name}}
+        c = replace(cfg, solver=replace(cfg.solver, name=name))
         res = make_solver(c, models, data, trials).run(progress=True)
         write_result(os.path.join(outdir, f"results_{name}.h5"), res, config_yaml, attrs={"solver": name})
         metrics[name] = solver_metrics(res)
@@ -105,13 +107,13 @@ def run_compare(cfg: dict, outdir: str, config_yaml: str = "") -> dict:
                  name, m["rms_mm"], m["max_mm"], m["jerk_rms_deg_s3"],
                  "n/a" if "joint_rms_deg_median" not in m else f"{m['joint_rms_deg_median']:.3f} (median)",
                  m["frames_per_second"])
-    dc = cfg.get("data", {})
+    dc = cfg.data
     if not opensim_available():
         log.info("opensim is not installed: OpenSim IK skipped (pip install opensim adds it)")
-    elif dc.get("kind") != "trc" or not dc.get("opensim_model"):
+    elif dc.kind != "trc" or not dc.opensim_model:
         log.info("OpenSim IK skipped: it needs data=trc and data.opensim_model=MODEL.osim")
     else:
-        r = run_opensim_ik(str(dc["opensim_model"]), str(dc["path"]), os.path.join(outdir, "opensim"),
+        r = run_opensim_ik(str(dc.opensim_model), str(dc.path), os.path.join(outdir, "opensim"),
                            markers=set(data[0].labels))
         metrics["opensim_ik"] = [r]
         log.info("opensim_ik (its own model, %d markers): RMS marker error %.2f mm (max %.1f), jerk %.3g deg/s^3 "

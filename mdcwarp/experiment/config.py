@@ -12,6 +12,7 @@ from typing import Any, Optional
 
 from ..baselines.ik import IKSettings
 from ..control.tasks import ControllerSettings, TaskSpec
+from ..model.anthropometry import REFERENCE_MASS, REFERENCE_STATURE
 from ..sim.settings import SimSettings
 
 __all__ = ["ModelConf", "MarkersConf", "GainsConf", "DataConf", "SolverConf", "SweepConf", "TrackConf",
@@ -20,8 +21,8 @@ __all__ = ["ModelConf", "MarkersConf", "GainsConf", "DataConf", "SolverConf", "S
 
 @dataclass
 class ModelConf:
-    stature: float = 1.741  # [m]
-    mass: float = 73.0  # [kg]
+    stature: float = REFERENCE_STATURE["male"]  # [m]
+    mass: float = REFERENCE_MASS["male"]  # [kg]
     sex: str = "male"
     root: str = "floating"
     markerset: str = "cmu41"
@@ -84,6 +85,7 @@ class SolverConf:
     nominal: str = SimSettings.nominal
     kernel_code: str = SimSettings.kernel_code
     fast_math: bool = SimSettings.fast_math  # GPU step with CUDA fast math
+    trial_pad: int = SimSettings.trial_pad  # [trials] GPU: padding of the trial-minor scratch rows
     iterations: int = IKSettings.iters  # IK baseline: Gauss-Newton iterations per frame
     ik_damping: float = IKSettings.damping
 

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
+from dataclasses import asdict
 
 import numpy as np
 
 from ..control.tasks import TaskSpec
 from ..sim.settings import Trial
+from .config import GainsConf, SweepConf
 
 __all__ = ["hierarchy_label", "ordered_partitions", "hierarchies", "expand_trials"]
 
@@ -77,21 +79,25 @@ def _axis(sweep: dict, key: str, default):
     return v, True
 
 
-def expand_trials(levels: list[list[str]], gains: dict, sweep: dict | None):
+def expand_trials(levels: list[list[str]], gains: GainsConf | dict | None, sweep: SweepConf | dict | None):
     """Trials of the job. Returns (trials, model_keys, data_keys): each trial's ``model`` and
-    ``data`` index into model_keys (stature factor, per-segment factors) and data_keys (seed)."""
-    sweep = dict(sweep or {})
+    ``data`` index into model_keys (stature factor, per-segment factors) and data_keys (seed).
+    ``gains`` and ``sweep`` are the job's config groups (dicts: missing keys take the schema's
+    defaults)."""
+    gains = asdict(gains) if isinstance(gains, GainsConf) else asdict(GainsConf(**(gains or {})))
+    sweep = {k: v for k, v in (asdict(sweep) if isinstance(sweep, SweepConf) else dict(sweep or {})).items()
+             if v is not None}
     hs = hierarchies(levels, sweep)
-    kp, kp_swept = _axis(sweep, "kp", gains.get("kp", 400.0))
+    kp, kp_swept = _axis(sweep, "kp", gains["kp"])
     kv_ratio = sweep.get("kv_ratio")
     if kv_ratio is not None and sweep.get("kv") is not None:
         raise ValueError("sweep.kv and sweep.kv_ratio are exclusive: give one of them")
     if kv_ratio is not None:
         kv, kv_swept = _axis(sweep, "kv_ratio", 2.0)
     else:
-        kv, kv_swept = _axis(sweep, "kv", gains.get("kv", 40.0))
-    pkp, pkp_swept = _axis(sweep, "posture_kp", gains.get("posture_kp", TaskSpec.posture_kp))
-    pkv, pkv_swept = _axis(sweep, "posture_kv", gains.get("posture_kv", TaskSpec.posture_kv))
+        kv, kv_swept = _axis(sweep, "kv", gains["kv"])
+    pkp, pkp_swept = _axis(sweep, "posture_kp", gains["posture_kp"])
+    pkv, pkv_swept = _axis(sweep, "posture_kv", gains["posture_kv"])
     ss, ss_swept = _axis(sweep, "stature_scale", 1.0)
     seg = dict(sweep.get("segment_scale") or {})
     seg_keys = sorted(seg)

@@ -1,7 +1,8 @@
-"""The main job as a library function: config (plain dict) -> model, data, trials -> run -> files.
+"""The main job as a library function: config -> model, data, trials -> run -> files.
 
 Experiment scripts only compose the Hydra config and call :func:`run_track`; all Warp set-up
-happens in here (safe for Hydra's parallel launchers).
+happens in here (safe for Hydra's parallel launchers). The job works on the typed config
+(:class:`~mdcwarp.experiment.config.TrackConf`): every default lives in those schemas.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ import json
 import logging
 import os
 import warnings
-from dataclasses import fields
+from dataclasses import asdict, fields, replace
 
 import numpy as np
 
@@ -22,50 +23,55 @@ from ..fit.synthetic import tai_chi
 from ..model.human import Model, build_human
 from ..sim.reconstruct import Reconstruction
 from ..sim.settings import SimSettings
+from .config import DataConf, ModelConf, SolverConf, TrackConf
 from .sweep import expand_trials, hierarchy_label
 
-__all__ = ["run_track", "build_job", "make_solver", "model_from_config", "data_from_config", "settings_from_config", "summarize"]
+__all__ = ["run_track", "build_job", "make_solver", "model_from_config", "data_from_config", "settings_from_config",
+           "summarize", "job_config"]
 
 log = logging.getLogger("mdcwarp")
 
 
-def model_from_config(mc: dict) -> Model:
-    return build_human(stature=float(mc.get("stature", 1.741)), mass=float(mc.get("mass", 73.0)),
-                       sex=mc.get("sex", "male"), root=mc.get("root", "floating"),
-                       segment_scale=dict(mc.get("segment_scale") or {}), markerset=mc.get("markerset", "cmu41"))
+def job_config(cfg) -> TrackConf:
+    """The typed job config from a composed Hydra config, a plain dict (keys it lacks take the
+    schemas' defaults) or a TrackConf."""
+    if isinstance(cfg, TrackConf):
+        return cfg
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrackConf), cfg))
 
 
-def data_from_config(dc: dict, model: Model) -> MarkerData:
-    kind = dc.get("kind", "tai_chi")
-    if kind == "tai_chi":
-        gen = model
-        scale = float(dc.get("gen_scale", 1.0))
-        if scale != 1.0:
-            gen = scaled_copy(model, scale)
-        return tai_chi(duration=float(dc.get("duration", 20.0)), rate=float(dc.get("rate", 60.0)), gen_model=gen,
-                       noise_mm=float(dc.get("noise_mm", 0.0)), gaps=int(dc.get("gaps", 0)),
-                       gap_length=float(dc.get("gap_length", 0.3)), seed=int(dc.get("seed", 0)),
-                       period=float(dc.get("period", 8.0)))
-    if kind in ("c3d", "trc"):
-        path = dc.get("path")
-        if not path:
-            raise ValueError(f"data={kind} needs data.path=FILE (the marker file to reconstruct)")
-        kw = {"first_frame": int(dc.get("first_frame", 0)), "last_frame": dc.get("last_frame")}
-        if dc.get("up"):
-            kw["up"] = dc["up"]
-        return read_markers(str(path), **kw)
-    raise ValueError(f"unknown data kind {kind!r}: use data=tai_chi, data=c3d or data=trc")
+def model_from_config(mc: ModelConf) -> Model:
+    return build_human(stature=float(mc.stature), mass=float(mc.mass), sex=mc.sex, root=mc.root,
+                       segment_scale=dict(mc.segment_scale or {}), markerset=mc.markerset)
 
 
-def _pick(cls, sc: dict):
-    """An instance of dataclass ``cls`` from the keys of ``sc`` it has (its own defaults for the rest)."""
+def data_from_config(dc: DataConf, model: Model) -> MarkerData:
+    if dc.kind == "tai_chi":
+        gen = model if float(dc.gen_scale) == 1.0 else scaled_copy(model, float(dc.gen_scale))
+        return tai_chi(duration=float(dc.duration), rate=float(dc.rate), gen_model=gen, noise_mm=float(dc.noise_mm),
+                       gaps=int(dc.gaps), gap_length=float(dc.gap_length), seed=int(dc.seed), period=float(dc.period))
+    if dc.kind in ("c3d", "trc"):
+        if not dc.path:
+            raise ValueError(f"data={dc.kind} needs data.path=FILE (the marker file to reconstruct)")
+        kw = {"first_frame": int(dc.first_frame), "last_frame": dc.last_frame}
+        if dc.up:
+            kw["up"] = dc.up
+        return read_markers(str(dc.path), **kw)
+    raise ValueError(f"unknown data kind {dc.kind!r}: use data=tai_chi, data=c3d or data=trc")
+
+
+def _pick(cls, values: dict):
+    """An instance of dataclass ``cls`` from the entries of ``values`` it has fields for."""
     names = {f.name for f in fields(cls)}
-    return cls(**{k: v for k, v in sc.items() if k in names})
+    return cls(**{k: v for k, v in values.items() if k in names})
 
 
-def settings_from_config(sc: dict) -> tuple[SimSettings, ControllerSettings]:
-    """Solver config group -> (SimSettings, ControllerSettings); defaults live in those dataclasses."""
-    return _pick(SimSettings, sc), _pick(ControllerSettings, sc)
+def settings_from_config(sc: SolverConf) -> tuple[SimSettings, ControllerSettings]:
+    """Solver config group -> (SimSettings, ControllerSettings)."""
+    values = asdict(sc)
+    return _pick(SimSettings, values), _pick(ControllerSettings, values)
 
 
 def _marker_metrics(e: np.ndarray, lev: np.ndarray, names) -> dict:
@@ -102,18 +108,18 @@ def summarize(result) -> dict:
     return {"trials": out, "info": result.info}
 
 
-def build_job(cfg: dict):
+def build_job(cfg):
     """Models, data items and trials of a job (sweeps expanded into the trial axis). For marker
     files the subject is scaled and the markers registered first (static trial or first frames)."""
-    mc = cfg.get("model", {})
-    dc = cfg.get("data", {})
-    levels = [list(lv) for lv in cfg.get("markers", {}).get("levels", [])]
-    trials, model_keys, data_keys = expand_trials(levels, cfg.get("gains", {}), cfg.get("sweep"))
+    cfg = job_config(cfg)
+    mc, dc = cfg.model, cfg.data
+    levels = [list(lv) for lv in cfg.markers.levels]
+    trials, model_keys, data_keys = expand_trials(levels, cfg.gains, cfg.sweep)
     base_model = model_from_config(mc)
     data = []
-    if dc.get("kind", "tai_chi") == "tai_chi":
+    if dc.kind == "tai_chi":
         for seed in data_keys:
-            data.append(data_from_config({**dc, **({} if seed is None else {"seed": seed})}, base_model))
+            data.append(data_from_config(dc if seed is None else replace(dc, seed=seed), base_model))
     else:
         if any(seed is not None for seed in data_keys):
             raise ValueError("sweep.seeds applies to synthetic data only (data=tai_chi)")
@@ -123,13 +129,12 @@ def build_job(cfg: dict):
         if unmapped:
             log.info("labels in %s without a model marker (ignored): %s", data[0].source, unmapped)
         if missing:
-            log.info("model markers (%s) absent from the data: %s", mc.get("markerset", "cmu41"), missing)
-        if dc.get("scale", True):
-            static = read_markers(str(dc["static"])) if dc.get("static") else data[0].select(
+            log.info("model markers (%s) absent from the data: %s", mc.markerset, missing)
+        if dc.scale:
+            static = read_markers(str(dc.static)) if dc.static else data[0].select(
                 [m for m in data[0].labels], frames=slice(0, min(10, data[0].nframes)))
-            base_model, report = scale_and_register(base_model, static, mc.get("markerset", "cmu41"),
-                                                    mass=float(mc.get("mass", 73.0)))
-            if dc.get("register", "motion") == "motion":  # re-register the offsets on the motion's first second
+            base_model, report = scale_and_register(base_model, static, mc.markerset, mass=float(mc.mass))
+            if dc.register == "motion":  # re-register the offsets on the motion's first second
                 first = data[0].select(data[0].labels, frames=slice(0, max(2, int(data[0].rate))))
                 base_model, before, after = register_markers(base_model, first)
                 log.info("markers re-registered on the first second of the motion: fit RMS %.1f mm -> %.1f mm",
@@ -138,25 +143,25 @@ def build_job(cfg: dict):
     return models, data, trials
 
 
-def make_solver(cfg: dict, models, data, trials):
+def make_solver(cfg, models, data, trials):
     """Direct marker control (solver=dmc) or the per-frame IK baseline (solver=ik) for the batch."""
-    sc = cfg.get("solver", {})
-    dev, dt = cfg.get("device", "auto"), cfg.get("dtype", "float32")
-    if sc.get("name", "dmc") == "ik":
+    cfg = job_config(cfg)
+    sc = cfg.solver
+    if sc.name == "ik":
         from ..baselines.ik import IKSettings, InverseKinematics
 
-        ik = IKSettings(iters=int(sc.get("iterations", IKSettings.iters)), damping=float(sc.get("ik_damping", IKSettings.damping)),
-                        cutoff_hz=None if sc.get("cutoff_hz") is None else float(sc["cutoff_hz"]))
-        return InverseKinematics(models, data, trials, ik, device=dev, dtype=dt)
-    if sc.get("name", "dmc") != "dmc":
-        raise ValueError(f"solver.name={sc.get('name')!r}: use solver=dmc or solver=ik")
+        ik = IKSettings(iters=int(sc.iterations), damping=float(sc.ik_damping),
+                        cutoff_hz=None if sc.cutoff_hz is None else float(sc.cutoff_hz))
+        return InverseKinematics(models, data, trials, ik, device=cfg.device, dtype=cfg.dtype)
+    if sc.name != "dmc":
+        raise ValueError(f"solver.name={sc.name!r}: use solver=dmc or solver=ik")
     sim, ctrl = settings_from_config(sc)
-    return Reconstruction(models, data, trials, controller=ctrl, sim=sim, device=dev, dtype=dt)
+    return Reconstruction(models, data, trials, controller=ctrl, sim=sim, device=cfg.device, dtype=cfg.dtype)
 
 
-def _should_stream(cfg: dict, rec) -> bool:
+def _should_stream(cfg: TrackConf, rec) -> bool:
     """Stream frames to the file when asked, or ('auto') when they would not fit comfortably in memory."""
-    mode = str(cfg.get("stream", "auto")).lower()
+    mode = str(cfg.stream).lower()
     if not isinstance(rec, Reconstruction) or mode in ("false", "0", "no"):  # the IK baseline keeps its frames
         return False
     if mode in ("true", "1", "yes"):
@@ -197,20 +202,21 @@ def paper_figures_for(result, outdir: str, label: int, k: int) -> list[str]:
     return paths
 
 
-def run_track(cfg: dict, outdir: str, config_yaml: str = "", overrides: list[str] | None = None) -> dict:
+def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | None = None) -> dict:
     """Run the configured reconstruction (all sweep points as one batch), write ``results.h5``,
     ``summary.json`` and the figures into ``outdir``."""
     from ..io.hdf5 import ResultWriter, read_trials, write_result
     from ..plot import sweeps as sweep_plots
     from ..plot.figures import save
 
+    cfg = job_config(cfg)
     os.makedirs(outdir, exist_ok=True)
     models, data, trials = build_job(cfg)
     rec = make_solver(cfg, models, data, trials)
     log.info("reconstructing %s: %d frames at %g Hz, %d DoF, %d trial(s) (%d model variant(s), %d data item(s)) on %s (%s)",
              data[0].source, data[0].nframes, data[0].rate, models[0].n, len(trials), len(models), len(data),
-             rec.device, cfg.get("dtype", "float32"))
-    path = os.path.join(outdir, cfg.get("results", "results.h5"))
+             rec.device, cfg.dtype)
+    path = os.path.join(outdir, cfg.results)
     attrs = {"overrides": " ".join(overrides or [])}
     if _should_stream(cfg, rec):
         writer = ResultWriter(path, rec.T, np.arange(rec.nframes) / data[0].rate, models[0].dof_names,
@@ -234,13 +240,13 @@ def run_track(cfg: dict, outdir: str, config_yaml: str = "", overrides: list[str
     with open(os.path.join(outdir, "summary.json"), "w") as f:
         json.dump(summary, f, indent=1)
     figs = []
-    pt = int(cfg.get("plot_trial", 0)) if best is None or len(rows) == 1 else best["trial"]
+    pt = int(cfg.plot_trial) if best is None or len(rows) == 1 else best["trial"]
     if result is None:  # streamed: the figures read their trial back from the file
         result = read_trials(path, [trials[pt]], [pt])
         trial_map = {pt: 0}
     else:
         trial_map = {t: t for t in range(len(trials))}
-    if cfg.get("plots", True):
+    if cfg.plots:
         figs += paper_figures_for(result, outdir, pt, trial_map[pt])
         keys = set().union(*(r["params"].keys() for r in rows))
         if {"kp", "kv"} <= keys:
@@ -257,11 +263,11 @@ def run_track(cfg: dict, outdir: str, config_yaml: str = "", overrides: list[str
     k = trial_map[pt]
     figs.append(write_mot(os.path.join(outdir, f"motion_trial{pt}.mot"), result.time, result.q[k], result.dof_names,
                           models[trials[pt].model].dof_type, name=f"mdcwarp trial {pt}"))
-    if cfg.get("animate", False):
+    if cfg.animate:
         from ..dynamics import Dynamics
         from ..plot.animate import animate_trial, animation_frames
 
-        fps = float(cfg.get("animate_fps", 15.0))
+        fps = float(cfg.animate_fps)
         model = models[trials[pt].model]
         frames = animation_frames(result, k, fps)
         segments = Dynamics(model, trials=len(frames), dtype="float64", device="cpu").segment_positions(

@@ -17,7 +17,7 @@ from importlib import resources
 import numpy as np
 import yaml
 
-from .anthropometry import deleva
+from .anthropometry import REFERENCE_MASS, REFERENCE_STATURE, deleva
 from .skeleton import HINGE, HUMAN_SEGMENTS, ROOT_FLOATING, SLIDE
 
 __all__ = ["Model", "MarkerSet", "build_human", "load_markerset", "SEGMENT_GROUPS", "PAPER_MARKERS"]
@@ -233,8 +233,8 @@ def _segment_inertia(seg: str, L: dict, ankle_h: float, sex: str, M: float):
 
 
 def build_human(
-    stature: float = 1.741,
-    mass: float = 73.0,
+    stature: float = REFERENCE_STATURE["male"],
+    mass: float = REFERENCE_MASS["male"],
     sex: str = "male",
     root: str = "floating",
     segment_scale: dict[str, float] | None = None,
