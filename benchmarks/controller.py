@@ -4,6 +4,7 @@ real-time factor of one trial over 60 s of 60 Hz data.
 
 Prints JSON lines. Usage:
     python benchmarks/controller.py [--device cpu|cuda:0] [--trials 1 64 1024] [--repeats 5]
+        [--kernel-code native generic]
 """
 
 from __future__ import annotations
@@ -26,12 +27,12 @@ from mdcwarp.sim import Reconstruction, SimSettings, Trial
 FULL41 = yaml.safe_load((Path(__file__).resolve().parents[1] / "conf" / "markers" / "full41.yaml").read_text())["levels"]
 
 
-def step_time(device, trials, levels, dtype, repeats, frames_per_repeat):
+def step_time(device, trials, levels, dtype, repeats, frames_per_repeat, kernel_code="native"):
     model = build_human()
     data = tai_chi(duration=20.0)
     rec = Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * trials, device=device, dtype=dtype,
-                         sim=SimSettings(settle=0.0, chunk=64))
-    wp.load_module(rec.ns.step_kernel.module, device=rec.device)
+                         sim=SimSettings(settle=0.0, chunk=64, kernel_code=kernel_code))
+    rec.plan.load()
     nsteps = frames_per_repeat * rec.spf
     rec.step(rec.spf)  # warm-up
     wp.synchronize_device(rec.device)
@@ -43,7 +44,7 @@ def step_time(device, trials, levels, dtype, repeats, frames_per_repeat):
         wp.synchronize_device(rec.device)
         times.append((time.perf_counter() - t0) / (nsteps * trials))
     status = rec.state.status.numpy()
-    return dict(bench="dmc_step", device=rec.device, dtype=dtype, trials=trials, dof=model.n,
+    return dict(bench="dmc_step", kernel_code=rec.kernel_code, device=rec.device, dtype=dtype, trials=trials, dof=model.n,
                 markers=sum(len(lv) for lv in levels), levels=len(levels),
                 median_s_per_trial_step=statistics.median(times), min_s_per_trial_step=min(times),
                 trial_steps_per_s=1.0 / statistics.median(times), repeats=repeats, steps_per_repeat=nsteps,
@@ -72,6 +73,8 @@ def main(argv=None):
     p.add_argument("--trials", type=int, nargs="+", default=[1, 64, 1024])
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--skip-realtime", action="store_true")
+    p.add_argument("--kernel-code", nargs="+", default=["native"], choices=["native", "generic"],
+                   help="SimSettings.kernel_code; several: each is timed")
     a = p.parse_args(argv)
     init()
     dev = resolve_device(a.device)
@@ -79,10 +82,11 @@ def main(argv=None):
         print(json.dumps(realtime(dev, a.dtype, 3)), flush=True)
     for name, levels in (("paper", [list(x) for x in PAPER_LEVELS]), ("full41", FULL41)):
         for T in a.trials:
-            frames = max(1, min(60, 2000 // T)) if dev == "cpu" else 20
-            r = step_time(dev, T, levels, a.dtype, a.repeats, frames)
-            r["hierarchy"] = name
-            print(json.dumps(r), flush=True)
+            for code in a.kernel_code:
+                frames = max(1, min(60, 2000 // T)) if dev == "cpu" else 20
+                r = step_time(dev, T, levels, a.dtype, a.repeats, frames, code)
+                r["hierarchy"] = name
+                print(json.dumps(r), flush=True)
 
 
 if __name__ == "__main__":

@@ -24,6 +24,16 @@ def devices():
     return out
 
 
+STEP_DTYPE = {"cpu": "float64", "cuda:0": "float32"}
+"""Scalar type the step tests run in per device: float64 on the CPU (tight comparisons), the GPU's
+production float32 there (native split kernels, CUDA graph, fast math, trial-minor layout)."""
+
+
+def step_devices():
+    """(device, dtype) pairs the step tests are parametrised over."""
+    return [(d, STEP_DTYPE[d]) for d in devices()]
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import ROOT
+from conftest import ROOT, step_devices
 from mdcwarp.control import ControllerSettings, TaskSpec
 from mdcwarp.data import MarkerData
 from mdcwarp.dynamics import Dynamics
@@ -144,11 +144,12 @@ def test_joint_limit_task_pushes_back(setup):
     assert on[0, i] < -5.0  # back inside
 
 
-def test_single_task_tracks_smooth_trajectory():
-    """One feasible level (LWRA) on smooth data: < 0.1 mm after 0.5 s."""
+@pytest.mark.parametrize("device,dtype", step_devices())
+def test_single_task_tracks_smooth_trajectory(device, dtype):
+    """One feasible level (LWRA) on smooth data: < 0.1 mm after 0.5 s, on every device."""
     model = build_human()
     data = tai_chi(duration=6.0)
-    res = Reconstruction(model, data, [Trial(TaskSpec(levels=[["LWRA"]]))], device="cpu", dtype="float64").run(progress=False)
+    res = Reconstruction(model, data, [Trial(TaskSpec(levels=[["LWRA"]]))], device=device, dtype=dtype).run(progress=False)
     e = res.marker_error[0, res.time >= 0.5, model.marker_names.index("LWRA")]
     assert res.status == ["ok"]
     assert e.max() < 1e-4

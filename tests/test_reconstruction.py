@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import ROOT
+from conftest import ROOT, devices, step_devices
 from mdcwarp.control import PAPER_LEVELS, TaskSpec
 from mdcwarp.dynamics import Dynamics
 from mdcwarp.fit import tai_chi
@@ -13,11 +13,13 @@ from mdcwarp.sim import Reconstruction, SimSettings, Trial
 from reference import onto_markers, prioritized_qdd
 
 
-@pytest.fixture(scope="module")
-def paper_run():
+@pytest.fixture(scope="module", params=step_devices(), ids=lambda p: p[0])
+def paper_run(request):
+    """The paper's subsets on the tai chi, on every available device (its production settings)."""
+    device, dtype = request.param
     model = build_human()
     data = tai_chi(duration=20.0)
-    rec = Reconstruction(model, data, [Trial(TaskSpec())], device="cpu", dtype="float64")
+    rec = Reconstruction(model, data, [Trial(TaskSpec())], device=device, dtype=dtype)
     return model, data, rec.run(progress=False)
 
 
@@ -117,11 +119,12 @@ def test_undetermined_joints_are_named(paper_run):
     assert "elbow_flexion_l" not in undetermined and "lumbar_rotation" not in undetermined
 
 
-def test_diverging_trial_is_flagged_and_frozen_while_the_batch_goes_on():
+@pytest.mark.parametrize("device", devices())
+def test_diverging_trial_is_flagged_and_frozen_while_the_batch_goes_on(device):
     model = build_human()
     data = tai_chi(duration=2.0)
     trials = [Trial(TaskSpec()), Trial(TaskSpec(kp=4e8, kv=1e5)), Trial(TaskSpec(levels=[["LWRA"]]))]
-    res = Reconstruction(model, data, trials, device="cpu", dtype="float32",
+    res = Reconstruction(model, data, trials, device=device, dtype="float32",
                          sim=SimSettings(settle=0.2)).run(progress=False)
     assert res.status == ["ok", "diverged", "ok"]
     assert np.all(np.isfinite(res.q[0])) and np.all(np.isfinite(res.q[2]))
@@ -129,12 +132,13 @@ def test_diverging_trial_is_flagged_and_frozen_while_the_batch_goes_on():
     assert not recorded.all() and np.all(np.isfinite(res.q[1, recorded]))
 
 
-def test_gaps_drop_rows_and_tracking_resumes():
+@pytest.mark.parametrize("device", devices())
+def test_gaps_drop_rows_and_tracking_resumes(device):
     model = build_human()
     data = tai_chi(duration=4.0)
     i = data.labels.index("LWRA")
     data.xyz[100:160, i] = np.nan  # a 1 s gap: longer than max_gap, so the rows drop out
-    res = Reconstruction(model, data, [Trial(TaskSpec())], device="cpu", dtype="float32").run(progress=False)
+    res = Reconstruction(model, data, [Trial(TaskSpec())], device=device, dtype="float32").run(progress=False)
     assert res.status == ["ok"]
     assert np.all(np.isnan(res.marker_goal[0, 101:159, i]))
     e = res.marker_error[0, :, i]

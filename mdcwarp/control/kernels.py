@@ -39,6 +39,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
+from .. import native
 from .._warp import per_scalar
 from ..dynamics import kernels as DK
 from ..types import POSTURE_JOINT, structs
@@ -49,7 +50,7 @@ __all__ = ["get"]
 
 def _build(scalar, parent=None, leaves=()):  # noqa: C901
     """Controller functions; ``parent`` (a skeleton's parent tuple) selects the tree solves
-    compiled for that skeleton (:mod:`mdcwarp.dynamics.treecode`), None the generic ones."""
+    compiled for that skeleton (:mod:`mdcwarp.native`), None the generic ones."""
     D = DK.get(scalar) if parent is None else DK.get_tree(scalar, parent, leaves)
     S = structs(scalar)
     Tasks, CWork = S.Tasks, S.CWork
@@ -137,38 +138,8 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 sub_sup(y, cf, V[a], sup, k0, ns)
 
     if parent is not None:  # native builds: the same loops unrolled by four
-        from ..dynamics.treecode import ctype as c_type
-        from . import native
-
-        ctype = c_type(scalar)
-
-        @wp.func_native(native.dot_sup(ctype))
-        def dot_sup_native(a: wp.array(dtype=scalar), b: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32),
-                           k0: int, ns: int) -> scalar: ...
-
-        @wp.func_native(native.sub_sup(ctype))
-        def sub_sup_native(y: wp.array(dtype=scalar), cf: scalar, x: wp.array(dtype=scalar),
-                           sup: wp.array(dtype=wp.int32), k0: int, ns: int): ...
-
-        @wp.func_native(native.add2_sup(ctype))
-        def add2_sup_native(y1: wp.array(dtype=scalar), c1: scalar, y2: wp.array(dtype=scalar), c2: scalar,
-                            x: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), k0: int, ns: int): ...
-
-        @wp.func_native(native.mgs_rows(ctype))
-        def mgs_rows_native(J: wp.array2d(dtype=scalar), r: int, p: int, rn: wp.array(dtype=scalar),
-                            Rk: wp.array(dtype=scalar), u: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32),
-                            ulo: int, uhi: int, lo: wp.array(dtype=wp.int32), hi: wp.array(dtype=wp.int32),
-                            book: int): ...
-
-        @wp.func_native(native.proj_off(ctype))
-        def proj_off_native(y: wp.array(dtype=scalar), V: wp.array2d(dtype=scalar), a0: int, a1: int,
-                            sup: wp.array(dtype=wp.int32), k0: int, ns: int): ...
-
-        dot_sup = dot_sup_native  # noqa: F811
-        proj_off = proj_off_native  # noqa: F811
-        sub_sup = sub_sup_native  # noqa: F811
-        add2_sup = add2_sup_native  # noqa: F811
-        mgs_rows = mgs_rows_native  # noqa: F811
+        N = native.loop_funcs(scalar)
+        dot_sup, sub_sup, add2_sup, mgs_rows, proj_off = N.dot_sup, N.sub_sup, N.add2_sup, N.mgs_rows, N.proj_off
 
     @wp.func
     def add_path(mdl: ModelArrays, t: int, c: CWork, leaf: int):
@@ -297,20 +268,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             x[i] = s / Lc[i, i]
 
     if parent is not None:  # native builds: the small dense solves as plain C++ loops
-        @wp.func_native(native.cholesky(ctype))
-        def cholesky_native(M: wp.array2d(dtype=scalar), Lc: wp.array2d(dtype=scalar), k: int, lam2: scalar): ...
-
-        @wp.func_native(native.cho_solve(ctype))
-        def cho_solve_native(Lc: wp.array2d(dtype=scalar), k: int, x: wp.array(dtype=scalar)): ...
-
-        @wp.func_native(native.gram_rhs(ctype))
-        def gram_rhs_native(Rc: wp.array2d(dtype=scalar), k: int, r: int, G: wp.array2d(dtype=scalar),
-                            ea: wp.array(dtype=scalar), ep: wp.array(dtype=scalar), ya: wp.array(dtype=scalar),
-                            yp: wp.array(dtype=scalar)): ...
-
-        cholesky = cholesky_native  # noqa: F811
-        cho_solve = cho_solve_native  # noqa: F811
-        gram_rhs = gram_rhs_native  # noqa: F811
+        cholesky, cho_solve, gram_rhs = N.cholesky, N.cho_solve, N.gram_rhs
 
     @wp.func
     def resolve_level(mdl: ModelArrays, t: int, r: int, c: CWork, tasks: Tasks, report: int):

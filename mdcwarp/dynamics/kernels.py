@@ -22,6 +22,7 @@ from types import SimpleNamespace
 
 import warp as wp
 
+from .. import native
 from .._warp import per_scalar
 from ..types import HINGE, structs
 
@@ -612,68 +613,41 @@ get = per_scalar(_build)
 def _build_tree(scalar, parent: tuple, leaves: tuple = ()):
     """``get(scalar)`` with the tree solves replaced by native code compiled for the skeleton
     ``parent`` (tuple of parent indices, -1 = world) and, for the marker rows, the links in
-    ``leaves`` (those that carry markers); structs and the other functions are shared with
-    ``get(scalar)``, so arrays allocated for one work with the other."""
-    from . import treecode
-
+    ``leaves`` (those that carry markers; another link takes the generic rows); structs and the
+    other functions are shared with ``get(scalar)``, so arrays allocated for one work with the other."""
     D = get(scalar)
-    ModelArrays = D.ModelArrays
-    sn = treecode.snippets(parent, treecode.ctype(scalar), leaves)
-
-    @wp.func_native(sn["ltdl_inplace"])
-    def ltdl_inplace_native(Lt: wp.array2d(dtype=scalar)) -> scalar: ...
-
-    @wp.func_native(sn["ltdl_solve"])
-    def ltdl_solve_native(Lt: wp.array2d(dtype=scalar), x: wp.array(dtype=scalar)): ...
-
-    @wp.func_native(sn["whiten"])
-    def whiten_native(Lt: wp.array2d(dtype=scalar), x: wp.array(dtype=scalar), out: wp.array(dtype=scalar)): ...
-
-    @wp.func_native(sn["unwhiten"])
-    def unwhiten_native(Lt: wp.array2d(dtype=scalar), z: wp.array(dtype=scalar), out: wp.array(dtype=scalar)): ...
-
-    @wp.func_native(sn["whitened_force"])
-    def whitened_force_native(Lt: wp.array2d(dtype=scalar), z: wp.array(dtype=scalar),
-                              out: wp.array(dtype=scalar)): ...
-
-    @wp.func_native(sn["marker_rows"])
-    def marker_rows_native(sw: wp.array(dtype=D.vec3), sv: wp.array(dtype=D.vec3), x: D.vec3,
-                           Lt: wp.array2d(dtype=scalar), leaf: int, J: wp.array2d(dtype=scalar), row: int,
-                           z: wp.array(dtype=scalar), zq: wp.array(dtype=scalar), dz: wp.array(dtype=scalar),
-                           dzq: wp.array(dtype=scalar), nrm: wp.array(dtype=scalar)) -> int: ...
-
+    N = native.tree_funcs(scalar, parent, leaves)
+    S = structs(scalar)
+    ModelArrays, Work, vec3 = S.ModelArrays, S.Work, S.vec3
     generic_marker_rows = D.marker_rows
-    Work = D.Work
-    vec3 = D.vec3
 
     @wp.func
     def marker_rows(mdl: ModelArrays, t: int, m: int, x: vec3, w: Work, Lt: wp.array2d(dtype=scalar),
                     J: wp.array2d(dtype=scalar), row: int, z: wp.array(dtype=scalar), zq: wp.array(dtype=scalar),
                     dz: wp.array(dtype=scalar), dzq: wp.array(dtype=scalar), nrm: wp.array(dtype=scalar)):
-        leaf = mdl.marker_link[m]
-        if marker_rows_native(w.sw[t], w.sv[t], x, Lt, leaf, J, row, z, zq, dz, dzq, nrm) == 0:
+        if N.marker_rows(w.sw[t], w.sv[t], x, Lt, mdl.marker_link[m], J, row, z, zq, dz, dzq, nrm) == 0:
             generic_marker_rows(mdl, t, m, x, w, Lt, J, row, z, zq, dz, dzq, nrm)
 
     @wp.func
     def ltdl_inplace(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar)):
-        return ltdl_inplace_native(Lt)
+        return N.ltdl_inplace(Lt)
 
     @wp.func
     def ltdl_solve(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar), x: wp.array(dtype=scalar)):
-        ltdl_solve_native(Lt, x)
+        N.ltdl_solve(Lt, x)
 
     @wp.func
     def whiten(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar), x: wp.array(dtype=scalar), out: wp.array(dtype=scalar)):
-        whiten_native(Lt, x, out)
+        N.whiten(Lt, x, out)
 
     @wp.func
     def unwhiten(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar), z: wp.array(dtype=scalar), out: wp.array(dtype=scalar)):
-        unwhiten_native(Lt, z, out)
+        N.unwhiten(Lt, z, out)
 
     @wp.func
     def whitened_force(mdl: ModelArrays, Lt: wp.array2d(dtype=scalar), z: wp.array(dtype=scalar),
                        out: wp.array(dtype=scalar)):
-        whitened_force_native(Lt, z, out)
+        N.whitened_force(Lt, z, out)
 
     return SimpleNamespace(**{**vars(D), "parent": parent, "ltdl_inplace": ltdl_inplace, "ltdl_solve": ltdl_solve,
                               "whiten": whiten, "unwhiten": unwhiten, "whitened_force": whitened_force,

@@ -37,7 +37,7 @@ def step_kernels(scalar, key: tuple = (), fast_math: bool = False):
 
 def _build(scalar, parent=None, leaves=(), fast_math=False):  # noqa: C901
     """Step kernels; ``parent`` (a skeleton's parent tuple) selects tree solves compiled for that
-    skeleton (native straight-line code, see :mod:`mdcwarp.dynamics.treecode`), None the generic
+    skeleton (native straight-line code, see :mod:`mdcwarp.native`), None the generic
     run-time tree walks; ``fast_math`` compiles them with CUDA fast math (see step_kernels)."""
     D = DK.get(scalar) if parent is None else DK.get_tree(scalar, parent, leaves)
     C = CK.get(scalar) if parent is None else CK.get(scalar, parent, leaves)

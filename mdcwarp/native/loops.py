@@ -1,5 +1,5 @@
 """Native loops of the controller for the builds compiled for one skeleton
-(``SimSettings.kernel_code = 'native'``, see :mod:`mdcwarp.dynamics.treecode`).
+(``SimSettings.kernel_code = 'native'``, see :mod:`mdcwarp.native`).
 
 The generic Warp loops over the support index list load ``sup[k]`` and then the entries, one
 iteration after the other; these do four iterations at once (independent partial sums for the
@@ -9,7 +9,7 @@ in flight. The dot product's rounding differs from the sequential loop (tests: 1
 
 from __future__ import annotations
 
-from ..dynamics.treecode import array_ptr
+from .tree import array_ptr
 
 __all__ = ["add2_sup", "cho_solve", "cholesky", "dot_sup", "gram_rhs", "mgs_rows", "proj_off", "sub_sup"]
 

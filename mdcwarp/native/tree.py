@@ -17,7 +17,7 @@ Functions (``Lt`` the (n, n) factor of one trial, lower tree entries, any stride
 - ``whitened_force(Lt, z, out)``: out += L^T D^1/2 z.
 - ``marker_rows(...)``: a marker's Jacobian rows built, whitened and multiplied with z, zq in one pass.
 
-The controller's support loops for the same builds are in :mod:`mdcwarp.control.native`.
+The controller's support loops for the same builds are in :mod:`mdcwarp.native.loops`.
 """
 
 from __future__ import annotations
