@@ -35,7 +35,9 @@ row there, so the lower levels skip the dot products (with 41 markers every leve
 the hierarchy decouples into its branches).
 """
 
+# no `from __future__ import annotations`: Warp reads the annotations as types
 from types import SimpleNamespace
+from typing import Any
 
 import warp as wp
 
@@ -43,122 +45,81 @@ from .. import native
 from .._warp import per_scalar
 from ..dynamics import kernels as DK
 from ..types import POSTURE_JOINT, structs
+from . import linalg
+from .linalg import GENERIC_LOOPS, dot_rows, jacobi_eigvals
 
-__all__ = ["get"]
+__all__ = ["get", "FUNCTIONS", "add_path", "begin", "servo"]
 
 
+@wp.func
+def add_path(mdl: Any, t: int, c: Any, leaf: int):
+    """Add DoF ``leaf`` and its ancestors to the support (those not in it yet: the support is
+    ancestor-closed, so they are the leaf end of the path). Returns (lo, hi): the path's
+    support positions lie in lo..hi-1."""
+    lo = int(c.nsup[t])
+    hi = int(0)
+    j = int(leaf)
+    while j >= 0:
+        if c.insup[t, j] == 0:
+            c.insup[t, j] = c.nsup[t] + 1
+            c.sup[t, c.nsup[t]] = j
+            c.nsup[t] = c.nsup[t] + 1
+        pos = c.insup[t, j] - 1
+        lo = wp.min(lo, pos)
+        hi = wp.max(hi, pos + 1)
+        j = mdl.parent[j]
+    return lo, hi
 
-def _build(scalar, parent=None, leaves=()):  # noqa: C901
-    """Controller functions; ``parent`` (a skeleton's parent tuple) selects the tree solves
-    compiled for that skeleton (:mod:`mdcwarp.native`), None the generic ones."""
+
+@wp.func
+def begin(mdl: Any, t: int, c: Any):
+    zero = type(c.z).dtype(0.0)
+    for i in range(mdl.n):
+        c.z[t, i] = zero
+        c.zq[t, i] = zero
+        c.insup[t, i] = 0
+    c.nb[t] = 0
+    c.nsup[t] = 0
+    c.nsat[t] = 0
+    c.dx2[t] = zero
+
+
+@wp.func
+def servo(x: Any, xd: Any, xg: Any, vg: Any, ag: Any, kp: Any, kv: Any, vmax: Any):
+    """xdd* = ag + kv (vg - xd) + kp (xg - x), with kp/kv (xg - x) saturated at vmax [m/s]."""
+    zero = type(kv)(0.0)
+    e = xg - x
+    out = ag + e * kp + (vg - xd) * kv
+    if kv > zero:
+        vc = e * (kp / kv)
+        nv = wp.length(vc)
+        if nv > vmax:
+            vc = vc * (vmax / nv)
+        out = ag + (vg + vc - xd) * kv
+    return out
+
+
+FUNCTIONS = tuple(getattr(linalg, n) for n in linalg.__all__ if n != "GENERIC_LOOPS") + (add_path, begin, servo)
+"""Every module-level controller function (``get`` returns them with the build's own)."""
+
+
+def _build(scalar, parent=None, leaves=()):
+    """The controller functions that call a tree solve or a loop a native build replaces, for
+    ``scalar``; ``parent`` (a skeleton's parent tuple) selects the tree solves and loops compiled
+    for that skeleton (:mod:`mdcwarp.native`), None the generic ones. Returns them with every
+    module-level function, the loops in use and the structs, as one namespace."""
     D = DK.get(scalar) if parent is None else DK.get_tree(scalar, parent, leaves)
     S = structs(scalar)
-    Tasks, CWork = S.Tasks, S.CWork
-    vec3 = D.vec3
-    ModelArrays = D.ModelArrays
-    Work = D.Work
+    Tasks, CWork, ModelArrays, Work = S.Tasks, S.CWork, S.ModelArrays, S.Work
     zero = scalar(0.0)
     one = scalar(1.0)
-    half = scalar(0.5)
     two = scalar(2.0)
     tiny = scalar(1e-30)
     jacobi_tol = scalar(1e-28) if scalar == wp.float64 else scalar(1e-13)
-
-    @wp.func
-    def dot_rows(a: wp.array(dtype=scalar), b: wp.array(dtype=scalar), n: int):
-        s = zero
-        for i in range(n):
-            s += a[i] * b[i]
-        return s
-
-    @wp.func
-    def dot_sup(a: wp.array(dtype=scalar), b: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), k0: int, ns: int):
-        """a . b over support entries k0..ns-1 (the DoFs outside the support are zero in every task
-        row and basis vector; the first k0 entries may be skipped where one side is zero there)."""
-        s = zero
-        for k in range(k0, ns):
-            i = sup[k]
-            s += a[i] * b[i]
-        return s
-
-    @wp.func
-    def sub_sup(y: wp.array(dtype=scalar), cf: scalar, x: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), k0: int,
-                ns: int):
-        """y -= cf x over support entries k0..ns-1."""
-        for k in range(k0, ns):
-            i = sup[k]
-            y[i] = y[i] - cf * x[i]
-
-    @wp.func
-    def add2_sup(y1: wp.array(dtype=scalar), c1: scalar, y2: wp.array(dtype=scalar), c2: scalar,
-                 x: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), k0: int, ns: int):
-        """y1 += c1 x and y2 += c2 x over support entries k0..ns-1 (x read once)."""
-        for k in range(k0, ns):
-            i = sup[k]
-            xi = x[i]
-            y1[i] = y1[i] + c1 * xi
-            y2[i] = y2[i] + c2 * xi
-
-    @wp.func
-    def mgs_rows(J: wp.array2d(dtype=scalar), r: int, p: int, rn: wp.array(dtype=scalar), Rk: wp.array(dtype=scalar),
-                 u: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), ulo: int, uhi: int,
-                 lo: wp.array(dtype=wp.int32), hi: wp.array(dtype=wp.int32), book: int):
-        """One Gram-Schmidt step on rows 0..r-1 of J (row p skipped): J[a] -= (J[a] . u) u, with
-        u zero outside support positions ulo..uhi-1 and row a outside lo[a]..hi[a]-1: the
-        products run over the overlap only (a row that does not overlap u has coefficient 0
-        exactly), and a row's range grows by u's when it is updated. ``book`` 1 (pivoting): only
-        rows with rn[a] > 0, the coefficient goes to Rk[a] (0 for the others) and is taken off
-        rn[a]; 0 (projection off a basis vector): every row. A zero coefficient skips the update
-        (it would change nothing)."""
-        for a in range(r):
-            if a != p:
-                cf = zero
-                if book == 0 or rn[a] > zero:
-                    a0 = wp.max(lo[a], ulo)
-                    a1 = wp.min(hi[a], uhi)
-                    if a0 < a1:
-                        cf = dot_sup(J[a], u, sup, a0, a1)
-                        if book != 0:
-                            rn[a] = rn[a] - cf * cf
-                        if cf != zero:
-                            sub_sup(J[a], cf, u, sup, ulo, uhi)
-                            lo[a] = wp.min(lo[a], ulo)
-                            hi[a] = wp.max(hi[a], uhi)
-                if book != 0:
-                    Rk[a] = cf
-
-    @wp.func
-    def proj_off(y: wp.array(dtype=scalar), V: wp.array2d(dtype=scalar), a0: int, a1: int,
-                 sup: wp.array(dtype=wp.int32), k0: int, ns: int):
-        """y -= V[a] (V[a] . y) for a = a0..a1-1 in turn (modified Gram-Schmidt against
-        orthonormal rows of V) over support entries k0..ns-1; a zero coefficient skips its update."""
-        for a in range(a0, a1):
-            cf = dot_sup(y, V[a], sup, k0, ns)
-            if cf != zero:
-                sub_sup(y, cf, V[a], sup, k0, ns)
-
-    if parent is not None:  # native builds: the same loops unrolled by four
-        N = native.loop_funcs(scalar)
-        dot_sup, sub_sup, add2_sup, mgs_rows, proj_off = N.dot_sup, N.sub_sup, N.add2_sup, N.mgs_rows, N.proj_off
-
-    @wp.func
-    def add_path(mdl: ModelArrays, t: int, c: CWork, leaf: int):
-        """Add DoF ``leaf`` and its ancestors to the support (those not in it yet: the support is
-        ancestor-closed, so they are the leaf end of the path). Returns (lo, hi): the path's
-        support positions lie in lo..hi-1."""
-        lo = int(c.nsup[t])
-        hi = int(0)
-        j = int(leaf)
-        while j >= 0:
-            if c.insup[t, j] == 0:
-                c.insup[t, j] = c.nsup[t] + 1
-                c.sup[t, c.nsup[t]] = j
-                c.nsup[t] = c.nsup[t] + 1
-            pos = c.insup[t, j] - 1
-            lo = wp.min(lo, pos)
-            hi = wp.max(hi, pos + 1)
-            j = mdl.parent[j]
-        return lo, hi
+    loops = GENERIC_LOOPS if parent is None else native.loop_funcs(scalar)  # native: unrolled by four
+    dot_sup, sub_sup, add2_sup, mgs_rows, proj_off = loops.dot_sup, loops.sub_sup, loops.add2_sup, loops.mgs_rows, \
+        loops.proj_off
+    cholesky, cho_solve, gram_rhs = loops.cholesky, loops.cho_solve, loops.gram_rhs
 
     @wp.func
     def project_off_basis(y: wp.array(dtype=scalar), U: wp.array2d(dtype=scalar), nb: int,
@@ -169,106 +130,6 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             y[sup[kk]] = zero
         proj_off(y, U, k0, nb, sup, k0, ns)
 
-    @wp.func
-    def jacobi_eigvals(G: wp.array2d(dtype=scalar), r: int, max_sweeps: int):
-        """Cyclic Jacobi: on return diag(G) holds the eigenvalues of the symmetric r x r G
-        (eigenvectors are not formed; only the upper triangle is kept up to date)."""
-        for sweep in range(max_sweeps):
-            off = zero
-            dia = zero
-            for i in range(r):
-                dia += G[i, i] * G[i, i]
-                for j in range(i + 1, r):
-                    off += G[i, j] * G[i, j]
-            if off <= jacobi_tol * dia or off < tiny:
-                break
-            for p in range(r):
-                for q in range(p + 1, r):
-                    apq = G[p, q]
-                    if wp.abs(apq) > tiny:
-                        app = G[p, p]
-                        aqq = G[q, q]
-                        theta = (aqq - app) / (two * apq)
-                        tt = one / (wp.abs(theta) + wp.sqrt(theta * theta + one))
-                        if theta < zero:
-                            tt = -tt
-                        c = one / wp.sqrt(tt * tt + one)
-                        s = tt * c
-                        for k in range(r):
-                            if k != p and k != q:
-                                # entries (k, p), (k, q) of the symmetric matrix, held in the upper triangle
-                                akp = G[wp.min(k, p), wp.max(k, p)]
-                                akq = G[wp.min(k, q), wp.max(k, q)]
-                                G[wp.min(k, p), wp.max(k, p)] = c * akp - s * akq
-                                G[wp.min(k, q), wp.max(k, q)] = c * akq + s * akp
-                        G[p, p] = app - tt * apq
-                        G[q, q] = aqq + tt * apq
-                        G[p, q] = zero
-
-    @wp.func
-    def begin(mdl: ModelArrays, t: int, c: CWork):
-        for i in range(mdl.n):
-            c.z[t, i] = zero
-            c.zq[t, i] = zero
-            c.insup[t, i] = 0
-        c.nb[t] = 0
-        c.nsup[t] = 0
-        c.nsat[t] = 0
-        c.dx2[t] = zero
-
-    @wp.func
-    def cholesky(M: wp.array2d(dtype=scalar), Lc: wp.array2d(dtype=scalar), k: int, lam2: scalar):
-        """Lower Cholesky factor of M + lam2 I (k x k) into Lc."""
-        for j in range(k):
-            s = M[j, j] + lam2
-            for p in range(j):
-                s -= Lc[j, p] * Lc[j, p]
-            d = wp.sqrt(wp.max(s, tiny))
-            Lc[j, j] = d
-            for i in range(j + 1, k):
-                s2 = M[i, j]
-                for p in range(j):
-                    s2 -= Lc[i, p] * Lc[j, p]
-                Lc[i, j] = s2 / d
-
-    @wp.func
-    def gram_rhs(Rc: wp.array2d(dtype=scalar), k: int, r: int, G: wp.array2d(dtype=scalar),
-                 ea: wp.array(dtype=scalar), ep: wp.array(dtype=scalar), ya: wp.array(dtype=scalar),
-                 yp: wp.array(dtype=scalar)):
-        """G = R R^T (k x k, R = Rc[:k, :r]) and ya = R ea, yp = R ep."""
-        for i in range(k):
-            for j in range(i, k):
-                s = zero
-                for a in range(r):
-                    s += Rc[i, a] * Rc[j, a]
-                G[i, j] = s
-                G[j, i] = s
-        for i in range(k):
-            sa = zero
-            sp = zero
-            for a in range(r):
-                sa += Rc[i, a] * ea[a]
-                sp += Rc[i, a] * ep[a]
-            ya[i] = sa
-            yp[i] = sp
-
-    @wp.func
-    def cho_solve(Lc: wp.array2d(dtype=scalar), k: int, x: wp.array(dtype=scalar)):
-        """Solve (Lc Lc^T) y = x in place (k entries)."""
-        for i in range(k):
-            s = x[i]
-            for p in range(i):
-                s -= Lc[i, p] * x[p]
-            x[i] = s / Lc[i, i]
-        for ii in range(k):
-            i = k - 1 - ii
-            s = x[i]
-            for p in range(i + 1, k):
-                s -= Lc[p, i] * x[p]
-            x[i] = s / Lc[i, i]
-
-    if parent is not None:  # native builds: the small dense solves as plain C++ loops
-        cholesky, cho_solve, gram_rhs = N.cholesky, N.cho_solve, N.gram_rhs
 
     @wp.func
     def resolve_level(mdl: ModelArrays, t: int, r: int, c: CWork, tasks: Tasks, report: int):
@@ -374,7 +235,7 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
                 for i in range(k):
                     for j in range(k):
                         E[i, j] = G[i, j]
-                jacobi_eigvals(E, k, 20)
+                jacobi_eigvals(E, k, 20, jacobi_tol)
                 smax = zero
                 smin = scalar(1e30)
                 for i in range(k):
@@ -516,20 +377,9 @@ def _build(scalar, parent=None, leaves=()):  # noqa: C901
             b = b + k
         return wp.sqrt(wp.max(jb2, zero)) * wp.sqrt(c.dx2[t])
 
-    @wp.func
-    def servo(x: vec3, xd: vec3, xg: vec3, vg: vec3, ag: vec3, kp: scalar, kv: scalar, vmax: scalar):
-        """xdd* = ag + kv (vg - xd) + kp (xg - x), with kp/kv (xg - x) saturated at vmax [m/s]."""
-        e = xg - x
-        out = ag + e * kp + (vg - xd) * kv
-        if kv > zero:
-            vc = e * (kp / kv)
-            nv = wp.length(vc)
-            if nv > vmax:
-                vc = vc * (vmax / nv)
-            out = ag + (vg + vc - xd) * kv
-        return out
-
-    return SimpleNamespace(**{k: v for k, v in locals().items() if not k.startswith("_")})
+    ns = {f.key: f for f in FUNCTIONS}
+    ns.update({k: v for k, v in locals().items() if not k.startswith("_") and k != "ns"})
+    return SimpleNamespace(**ns)
 
 
 get = per_scalar(_build)

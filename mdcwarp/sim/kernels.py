@@ -9,7 +9,9 @@ Time: step k of a trial is at time = (k - settle_steps) * dt [s]; during the set
 capture is recorded at the start of step settle_steps + f * spf (spf steps per capture period).
 """
 
+# no `from __future__ import annotations`: Warp reads the annotations as types
 from types import SimpleNamespace
+from typing import Any
 
 import warp as wp
 
@@ -18,7 +20,7 @@ from ..control import kernels as CK
 from ..dynamics import kernels as DK
 from ..types import STATUS_DIVERGED, STATUS_OK, structs
 
-__all__ = ["get", "step_kernels", "SPLIT_KERNELS"]
+__all__ = ["get", "step_kernels", "SPLIT_KERNELS", "goal_at", "clock"]
 
 SPLIT_KERNELS = ("split_dynamics_kernel", "split_levels_kernel", "split_finish_kernel", "split_advance_kernel")
 """The step as four kernels per control step, in launch order (see :mod:`mdcwarp.sim.plan`)."""
@@ -35,6 +37,52 @@ def step_kernels(scalar, key: tuple = (), fast_math: bool = False):
 
 
 
+@wp.func
+def goal_at(g: Any, d: int, m: int, time: Any):
+    """Desired position, velocity, acceleration of marker m at ``time`` [s], and whether it exists."""
+    zero = type(time)(0.0)
+    F = g.nframes[d]
+    rate = g.rate[d]
+    fi = int(0)
+    s = zero
+    held = time <= zero
+    if not held:
+        fi = int(wp.floor(time * rate))
+        if fi > F - 2:
+            fi = F - 2
+        s = time - type(time)(fi) / rate
+    c0 = g.coef[d, fi, m, 0]
+    c1 = g.coef[d, fi, m, 1]
+    c2 = g.coef[d, fi, m, 2]
+    c3 = g.coef[d, fi, m, 3]
+    x = c0 + s * (c1 + s * (c2 + s * c3))
+    v = c1 + s * (type(time)(2.0) * c2 + type(time)(3.0) * s * c3)
+    a = type(time)(2.0) * c2 + type(time)(6.0) * s * c3
+    if held:
+        v = type(x)()
+        a = type(x)()
+    ok = g.valid[d, fi, m] != wp.uint8(0) and g.valid[d, fi + 1, m] != wp.uint8(0)
+    if held:
+        ok = g.valid[d, 0, m] != wp.uint8(0)
+    return x, v, a, ok
+
+
+@wp.func
+def clock(t: int, st: Any, g: Any, rec: Any, prm: Any):
+    """Where trial t stands: (active, control time [s], record slot or -1, posture refresh)."""
+    d = g.data_id[t]
+    last = prm.settle_steps + (g.nframes[d] - 1) * prm.spf
+    k = st.step[t]
+    active = int(st.status[t] == STATUS_OK and k <= last)
+    time = type(prm.dt)(k - prm.settle_steps) * prm.dt
+    slot = int(-1)
+    kk = k - prm.settle_steps
+    if kk >= 0 and kk % prm.spf == 0:
+        slot = (kk / prm.spf) % rec.chunk
+    refresh = int(k % prm.spf == 0)
+    return active, time, slot, refresh
+
+
 def _build(scalar, parent=None, leaves=(), fast_math=False):  # noqa: C901
     """Step kernels; ``parent`` (a skeleton's parent tuple) selects tree solves compiled for that
     skeleton (native straight-line code, see :mod:`mdcwarp.native`), None the generic
@@ -46,38 +94,7 @@ def _build(scalar, parent=None, leaves=(), fast_math=False):  # noqa: C901
     vec3 = D.vec3
     ModelArrays, Work, Tasks, CWork = D.ModelArrays, D.Work, C.Tasks, C.CWork
     zero = scalar(0.0)
-    two = scalar(2.0)
-    three = scalar(3.0)
-    six = scalar(6.0)
     nan = scalar(float("nan"))
-
-    @wp.func
-    def goal_at(g: Goals, d: int, m: int, time: scalar):
-        """Desired position, velocity, acceleration of marker m at ``time`` [s], and whether it exists."""
-        F = g.nframes[d]
-        rate = g.rate[d]
-        fi = int(0)
-        s = zero
-        held = time <= zero
-        if not held:
-            fi = int(wp.floor(time * rate))
-            if fi > F - 2:
-                fi = F - 2
-            s = time - scalar(fi) / rate
-        c0 = g.coef[d, fi, m, 0]
-        c1 = g.coef[d, fi, m, 1]
-        c2 = g.coef[d, fi, m, 2]
-        c3 = g.coef[d, fi, m, 3]
-        x = c0 + s * (c1 + s * (c2 + s * c3))
-        v = c1 + s * (two * c2 + three * s * c3)
-        a = two * c2 + six * s * c3
-        if held:
-            v = vec3(zero)
-            a = vec3(zero)
-        ok = g.valid[d, fi, m] != wp.uint8(0) and g.valid[d, fi + 1, m] != wp.uint8(0)
-        if held:
-            ok = g.valid[d, 0, m] != wp.uint8(0)
-        return x, v, a, ok
 
     @wp.func
     def marker_levels(mdl: ModelArrays, v: int, t: int, d: int, time: scalar, slot: int,
@@ -169,21 +186,6 @@ def _build(scalar, parent=None, leaves=(), fast_math=False):  # noqa: C901
         if use_posture != 0:
             C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
         C.finish(mdl, t, w, c, torque)
-
-    @wp.func
-    def clock(t: int, st: State, g: Goals, rec: Record, prm: Params):
-        """Where trial t stands: (active, control time [s], record slot or -1, posture refresh)."""
-        d = g.data_id[t]
-        last = prm.settle_steps + (g.nframes[d] - 1) * prm.spf
-        k = st.step[t]
-        active = int(st.status[t] == STATUS_OK and k <= last)
-        time = scalar(k - prm.settle_steps) * prm.dt
-        slot = int(-1)
-        kk = k - prm.settle_steps
-        if kk >= 0 and kk % prm.spf == 0:
-            slot = (kk / prm.spf) % rec.chunk
-        refresh = int(k % prm.spf == 0)
-        return active, time, slot, refresh
 
     @wp.func
     def advance(mdl: ModelArrays, t: int, st: State, w: Work, c: CWork, prm: Params, torque: wp.array(dtype=scalar)):
