@@ -23,6 +23,7 @@ from mdcwarp.control import PAPER_LEVELS, TaskSpec
 from mdcwarp.fit import tai_chi
 from mdcwarp.model import build_human
 from mdcwarp.sim import Reconstruction, SimSettings, Trial
+from mdcwarp.types import STATUS_DIVERGED
 
 FULL41 = yaml.safe_load((Path(__file__).resolve().parents[1] / "conf" / "markers" / "full41.yaml").read_text())["levels"]
 
@@ -48,7 +49,7 @@ def step_time(device, trials, levels, dtype, repeats, frames_per_repeat, kernel_
                 markers=sum(len(lv) for lv in levels), levels=len(levels),
                 median_s_per_trial_step=statistics.median(times), min_s_per_trial_step=min(times),
                 trial_steps_per_s=1.0 / statistics.median(times), repeats=repeats, steps_per_repeat=nsteps,
-                diverged=int((status == 1).sum()))
+                diverged=int((status == STATUS_DIVERGED).sum()))
 
 
 def realtime(device, dtype, repeats):

@@ -36,6 +36,7 @@ from mdcwarp.dynamics import TRIAL_PAD
 from mdcwarp.fit import tai_chi
 from mdcwarp.model import PAPER_MARKERS, build_human
 from mdcwarp.sim import SPLIT_KERNELS, Reconstruction, SimSettings, Trial
+from mdcwarp.types import STATUS_DIVERGED
 
 FULL41 = yaml.safe_load((Path(__file__).resolve().parents[1] / "conf" / "markers" / "full41.yaml").read_text())["levels"]
 
@@ -96,7 +97,7 @@ def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=256, spli
                 trial_pad=trial_pad, hierarchy=name, device=rec.device, dtype="float32", trials=T, dof=model.n,
                 markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=med / (nsteps * T),
                 min_s_per_trial_step=best / (nsteps * T), trial_steps_per_s=nsteps * T / med,
-                bytes_per_trial=mem / T, steps_per_launch=nsteps, graph=graph is not None, diverged=int((st == 1).sum()),
+                bytes_per_trial=mem / T, steps_per_launch=nsteps, graph=graph is not None, diverged=int((st == STATUS_DIVERGED).sum()),
                 repeats=repeats, block_dim=block_dim)
 
 

@@ -21,7 +21,7 @@ TREES = {
     "branching": (-1, 0, 1, 2, 1, 4, 0, 6, 7, 7),
     "forest": (-1, 0, 1, -1, 3, 3),
 }
-LEAVES = {"chain": (6, 3), "star": (2, 5), "branching": (3, 5, 8, 9), "forest": (2, 4, 5)}
+MARKER_LINKS = {"chain": (6, 3), "star": (2, 5), "branching": (3, 5, 8, 9), "forest": (2, 4, 5)}
 R = 7  # task rows of the loop tests (odd: the unrolled loops end on a masked chunk)
 T = 3  # trials per launch (one random problem each)
 
@@ -35,9 +35,9 @@ def _ancestors(parent, k):
 
 
 @functools.cache
-def _tree_kernel(scalar, parent, leaves):
+def _tree_kernel(scalar, parent, marker_links):
     """A kernel running every tree function of the generic (``parent`` None) or the native build."""
-    D = DK.get(scalar) if parent is None else DK.get_tree(scalar, parent, leaves)
+    D = DK.get(scalar) if parent is None else DK.get_tree(scalar, parent, marker_links)
     S = structs(scalar)
     vec3 = S.vec3
 
@@ -63,10 +63,10 @@ def _tree_kernel(scalar, parent, leaves):
     return tree_kernel
 
 
-def _tree_problem(parent, leaves, dtype, rng):
+def _tree_problem(parent, marker_links, dtype, rng):
     """Random tree-sparse A = L^T D L (unit L on the ancestor entries), its lower tree entries as
     the factor's input, vectors, and motion subspaces / marker points for the marker rows (one
-    marker on each link of ``leaves`` and one on a link outside them: the generic fallback)."""
+    marker on each link of ``marker_links`` and one on a link outside them: the generic fallback)."""
     n = len(parent)
     Lf = np.zeros((T, n, n))
     for k in range(n):
@@ -79,15 +79,15 @@ def _tree_problem(parent, leaves, dtype, rng):
     for k in range(n):
         for i in [k] + _ancestors(parent, k):
             Lt[:, k, i] = A[:, k, i]
-    outside = [k for k in range(n) if k not in leaves]
-    links = list(leaves) + outside[:1]
+    outside = [k for k in range(n) if k not in marker_links]
+    links = list(marker_links) + outside[:1]
     return dict(n=n, A=A, Lf=Lf, d=d, Lt=Lt.astype(dtype), links=links,
                 x=rng.normal(size=(T, n)).astype(dtype), z=rng.normal(size=(T, n)).astype(dtype),
                 zq=rng.normal(size=(T, n)).astype(dtype), sw=rng.normal(size=(T, n, 3)).astype(dtype),
                 sv=rng.normal(size=(T, n, 3)).astype(dtype), pt=rng.normal(size=(T, len(links), 3)).astype(dtype))
 
 
-def _run_tree(scalar, parent, leaves, native, P, device):
+def _run_tree(scalar, parent, marker_links, native, P, device):
     S = structs(scalar)
     n, M = P["n"], len(P["links"])
     mdl = S.ModelArrays()
@@ -106,7 +106,7 @@ def _run_tree(scalar, parent, leaves, native, P, device):
     J = wp.zeros((T, 3 * M, n), dtype=scalar, device=device)
     rows = {k: wp.zeros((T, 3 * M), dtype=scalar, device=device) for k in ("dz", "dzq", "nrm")}
     dmin = wp.zeros(T, dtype=scalar, device=device)
-    kern = _tree_kernel(scalar, parent if native else None, leaves if native else None)
+    kern = _tree_kernel(scalar, parent if native else None, marker_links if native else None)
     wp.launch(kern, dim=T, device=device,
               inputs=[mdl, w, Lt, arr(P["x"]), arr(P["z"]), arr(P["zq"]), arr(P["pt"], S.vec3), dmin, out["solve"],
                       out["wh"], out["unwh"], out["force"], J, rows["dz"], rows["dzq"], rows["nrm"]])
@@ -153,10 +153,10 @@ def test_tree_functions_native_against_generic_and_dense(tree, dtype, device):
     rows (including a marker on a link outside the native cases, which takes the generic
     fallback): native equals generic to rounding, and both equal the dense reference."""
     scalar = wp.float64 if dtype == "float64" else wp.float32
-    parent, leaves = TREES[tree], LEAVES[tree]
-    P = _tree_problem(parent, leaves, np.float64 if dtype == "float64" else np.float32, np.random.default_rng(7))
-    gen = _run_tree(scalar, parent, leaves, False, P, device)
-    nat = _run_tree(scalar, parent, leaves, True, P, device)
+    parent, marker_links = TREES[tree], MARKER_LINKS[tree]
+    P = _tree_problem(parent, marker_links, np.float64 if dtype == "float64" else np.float32, np.random.default_rng(7))
+    gen = _run_tree(scalar, parent, marker_links, False, P, device)
+    nat = _run_tree(scalar, parent, marker_links, True, P, device)
     ref = _tree_reference(parent, P)
     tol = 1e-10 if dtype == "float64" else 2e-4
     for k, r in ref.items():

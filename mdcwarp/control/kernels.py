@@ -103,12 +103,12 @@ FUNCTIONS = tuple(getattr(linalg, n) for n in linalg.__all__ if n != "GENERIC_LO
 """Every module-level controller function (``get`` returns them with the build's own)."""
 
 
-def _build(scalar, parent=None, leaves=()):
+def _build(scalar, parent=None, marker_links=()):
     """The controller functions that call a tree solve or a loop a native build replaces, for
     ``scalar``; ``parent`` (a skeleton's parent tuple) selects the tree solves and loops compiled
     for that skeleton (:mod:`mdcwarp.native`), None the generic ones. Returns them with every
     module-level function, the loops in use and the structs, as one namespace."""
-    D = DK.get(scalar) if parent is None else DK.get_tree(scalar, parent, leaves)
+    D = DK.get(scalar) if parent is None else DK.get_tree(scalar, parent, marker_links)
     S = structs(scalar)
     Tasks, CWork, ModelArrays, Work = S.Tasks, S.CWork, S.ModelArrays, S.Work
     zero = scalar(0.0)

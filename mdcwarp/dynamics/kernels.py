@@ -5,7 +5,7 @@ The functions live in :mod:`.spatial` (per-link algebra), :mod:`.algorithms` (fo
 RNEA, CRBA, the step's fused pass), :mod:`.factor` (LTDL factor, solve, whitening) and
 :mod:`.markers`; each is generic over the scalar type. The kernels here are overloaded for
 ``wp.float32`` and ``wp.float64``. ``get(scalar)`` returns every function and kernel with the
-structs of that type; ``get_tree(scalar, parent, leaves)`` the same with the tree solves replaced
+structs of that type; ``get_tree(scalar, parent, marker_links)`` the same with the tree solves replaced
 by native code compiled for one skeleton (:mod:`mdcwarp.native`): the controller and the step
 reach the tree solves through that namespace, which is how a native build swaps them in.
 """
@@ -159,13 +159,13 @@ get = per_scalar(_build)
 
 
 
-def _build_tree(scalar, parent: tuple, leaves: tuple = ()):
+def _build_tree(scalar, parent: tuple, marker_links: tuple = ()):
     """``get(scalar)`` with the tree solves replaced by native code compiled for the skeleton
     ``parent`` (tuple of parent indices, -1 = world) and, for the marker rows, the links in
-    ``leaves`` (those that carry markers; another link takes the generic rows); structs and the
+    ``marker_links`` (those that carry markers; another link takes the generic rows); structs and the
     other functions are shared with ``get(scalar)``, so arrays allocated for one work with the other."""
     D = get(scalar)
-    N = native.tree_funcs(scalar, parent, leaves)
+    N = native.tree_funcs(scalar, parent, marker_links)
     S = structs(scalar)
     ModelArrays, Work, vec3 = S.ModelArrays, S.Work, S.vec3
     generic_marker_rows = D.marker_rows

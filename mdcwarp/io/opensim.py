@@ -6,17 +6,20 @@ import os
 
 import numpy as np
 
+from ..model.skeleton import SLIDE
+
 __all__ = ["write_mot"]
 
 
 def write_mot(path: str, time: np.ndarray, q: np.ndarray, dof_names, dof_type=None, name: str = "mdcwarp") -> str:
     """Write coordinates (F, n) at ``time`` (F,) [s] as an OpenSim .mot file: hinge coordinates in
-    degrees, slides in metres (``dof_type`` 1 = slide; default: names ending in _tx/_ty/_tz)."""
+    degrees, slides in metres (``dof_type``: ``Model.dof_type``, HINGE or SLIDE; default: names
+    ending in _tx/_ty/_tz are slides)."""
     q = np.asarray(q, np.float64)
     if dof_type is None:
         slide = np.array([n.endswith(("_tx", "_ty", "_tz")) for n in dof_names])
     else:
-        slide = np.asarray(dof_type) == 1
+        slide = np.asarray(dof_type) == SLIDE
     vals = np.where(slide[None, :], q, np.rad2deg(q))
     ok = np.all(np.isfinite(vals), axis=1)
     tmp = f"{path}.partial"

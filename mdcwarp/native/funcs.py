@@ -13,12 +13,12 @@ from . import loops, tree
 __all__ = ["tree_funcs", "loop_funcs"]
 
 
-def _tree_funcs(scalar, parent: tuple, leaves: tuple):
+def _tree_funcs(scalar, parent: tuple, marker_links: tuple):
     """Tree solves for the skeleton ``parent`` (tuple of parent indices, -1 = world); the marker
-    rows have one straight-line case per link in ``leaves`` (``marker_rows`` returns 0 for another
+    rows have one straight-line case per link in ``marker_links`` (``marker_rows`` returns 0 for another
     link, and the caller takes the generic path)."""
     vec3 = structs(scalar).vec3
-    sn = tree.snippets(parent, tree.ctype(scalar), leaves)
+    sn = tree.snippets(parent, tree.ctype(scalar), marker_links)
 
     @wp.func_native(sn["ltdl_inplace"])
     def ltdl_inplace(Lt: wp.array2d(dtype=scalar)) -> scalar: ...

@@ -78,7 +78,7 @@ def _stages(head: list[str], steps: list[list[str]], tail: list[str], min_loads:
     strides = sorted({m for line in head if line.startswith("char* ") for m in re.findall(r"\b(\w+_[01]) =", line)})
     # the base pointers and strides pass through an opaque move every iteration, so no address
     # or offset of a stage can be computed once outside the loop and held in registers through
-    # all of them (hoisted stride products alone took ~150 registers in the LTDL)
+    # all of them (hoisted stride products would fill the register file on their own)
     body = ["#pragma unroll 1", f"for (int stage_ = 0; stage_ < {len(stages)}; ++stage_) {{",
             "#if defined(__CUDA_ARCH__)",
             "int case_; asm volatile(\"mov.b32 %0, %1;\" : \"=r\"(case_) : \"r\"(stage_));"]
@@ -135,8 +135,7 @@ def ltdl_inplace(parent, ctype: str, min_loads: int = 24) -> str:
     """Step k (leaves first): row k is loaded into registers (r_j, declared once for all steps),
     then each ancestor row i is loaded, updated and stored; the steps are cut into stages of at
     least ``min_loads`` accesses, so one stage's loads overlap without every address of a step
-    being held at once (sm_90: 84 registers, no spill; one stage per k with hoistable strides
-    took 255 and spilled 0.8 KB)."""
+    being held at once (one stage per k, with strides the compiler can hoist, spills on a GPU)."""
     n = len(parent)
     steps = []
     for k in range(n - 1, -1, -1):
@@ -154,8 +153,8 @@ def ltdl_inplace(parent, ctype: str, min_loads: int = 24) -> str:
     return _stages(head, steps, tail + ["return dmin;"], min_loads=min_loads)
 
 
-def marker_rows(parent, ctype: str, leaves) -> str:
-    """A marker's three task rows in one pass, for a marker on a link in ``leaves``: Jacobian
+def marker_rows(parent, ctype: str, marker_links) -> str:
+    """A marker's three task rows in one pass, for a marker on a link in ``marker_links``: Jacobian
     columns sv_j + sw_j x x along the path, whitened in registers (the operations of the generic
     ``whiten_rows3``), stored once into rows row..row+2 of J, their products with z and zq summed
     along the path (leaf first) into dz/dzq[row..row+2] and their squared norms into
@@ -169,7 +168,7 @@ def marker_rows(parent, ctype: str, leaves) -> str:
     s = [f"typedef {ctype} T_;", "typedef wp::vec_t<3, T_> V3_;", array_ptr("Lt", 2), array_ptr("J", 2)]
     s += [array_ptr(v) for v in ("sw", "sv", "z", "zq", "dz", "dzq", "nrm")]
     s.append("switch (leaf) {")
-    for leaf in sorted({int(x) for x in leaves if int(x) >= 0}):
+    for leaf in sorted({int(x) for x in marker_links if int(x) >= 0}):
         path = [leaf] + ancestors(parent, leaf)
         s.append(f"case {leaf}: {{")
         for j in path:
@@ -199,9 +198,9 @@ def ctype(scalar) -> str:
     return "wp::float64" if scalar == wp.float64 else "wp::float32"
 
 
-def snippets(parent, ctype: str, leaves=()) -> dict[str, str]:
+def snippets(parent, ctype: str, marker_links=()) -> dict[str, str]:
     """C++ bodies of the tree functions for ``parent`` (tuple of ints), scalar ``ctype``; the
-    marker-row whitening has one straight-line case per link in ``leaves``."""
+    marker-row whitening has one straight-line case per link in ``marker_links``."""
     out = {f.__name__: f(parent, ctype) for f in (ltdl_inplace, ltdl_solve, whiten, unwhiten, whitened_force)}
-    out["marker_rows"] = marker_rows(parent, ctype, leaves)
+    out["marker_rows"] = marker_rows(parent, ctype, marker_links)
     return out

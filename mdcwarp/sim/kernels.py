@@ -83,12 +83,12 @@ def clock(t: int, st: Any, g: Any, rec: Any, prm: Any):
     return active, time, slot, refresh
 
 
-def _build(scalar, parent=None, leaves=(), fast_math=False):  # noqa: C901
+def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
     """Step kernels; ``parent`` (a skeleton's parent tuple) selects tree solves compiled for that
     skeleton (native straight-line code, see :mod:`mdcwarp.native`), None the generic
     run-time tree walks; ``fast_math`` compiles them with CUDA fast math (see step_kernels)."""
-    D = DK.get(scalar) if parent is None else DK.get_tree(scalar, parent, leaves)
-    C = CK.get(scalar) if parent is None else CK.get(scalar, parent, leaves)
+    D = DK.get(scalar) if parent is None else DK.get_tree(scalar, parent, marker_links)
+    C = CK.get(scalar) if parent is None else CK.get(scalar, parent, marker_links)
     S = structs(scalar)
     Goals, State, Record, Params = S.Goals, S.State, S.Record, S.Params
     vec3 = D.vec3
