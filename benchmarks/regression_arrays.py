@@ -41,18 +41,22 @@ def cases():
                                          cutoff_hz=4.0, joint_limits=True)),
         ("paper_mass_metric_f64", dict(levels="paper", duration=3.0, dtype="float64", posture_metric="mass")),
         ("paper_native_f32", dict(levels="paper", duration=6.0, dtype="float32")),
+        ("ik_full41_f64", dict(levels="full41", duration=3.0, dtype="float64", solver="ik", noise_mm=2.0)),
     ]
 
 
 def run_case(levels: str, duration: float, dtype: str, kernel_code: str = "auto", noise_mm: float = 0.0,
              gaps: int = 0, cutoff_hz: float | None = None, joint_limits: bool = False,
-             posture_metric: str = "joint") -> dict:
+             posture_metric: str = "joint", solver: str = "dmc") -> dict:
     import mdcwarp as mw
 
     model = mw.build_human()
     data = mw.tai_chi(duration=duration, noise_mm=noise_mm, gaps=gaps)
     lv = [list(x) for x in mw.control.PAPER_LEVELS] if levels == "paper" else _levels(levels)
     trials = [mw.Trial(mw.TaskSpec(levels=lv, kp=kp, kv=2 * kp ** 0.5)) for kp in (400.0, 900.0)]
+    if solver == "ik":  # the per-frame IK baseline on the same trials
+        res = mw.InverseKinematics(model, data, trials, mw.IKSettings(), device="cpu", dtype=dtype).run(progress=False)
+        return {k: np.asarray(getattr(res, k)) for k in ("q", "marker_tracked", "marker_error", "level_error")}
     ctrl = mw.ControllerSettings(joint_limits=joint_limits, posture_metric=posture_metric)
     sim = mw.SimSettings(kernel_code=kernel_code, cutoff_hz=cutoff_hz)
     res = mw.Reconstruction(model, data, trials, controller=ctrl, sim=sim, device="cpu", dtype=dtype).run(progress=False)

@@ -8,80 +8,87 @@ the marker Jacobian columns along each marker's ancestor path (tree sparsity) an
 Cholesky factorisation, all inside the kernel.
 """
 
+# no `from __future__ import annotations`: Warp reads the annotations as types
 from types import SimpleNamespace
+from typing import Any
 
 import warp as wp
 
 from .._warp import per_scalar
-from ..control import kernels as CK
-from ..dynamics import kernels as DK
+from ..control.linalg import cho_solve, cholesky
+from ..dynamics.algorithms import forward_kinematics
+from ..dynamics.markers import marker_position
 from ..types import structs
 
-__all__ = ["get"]
+__all__ = ["get", "ik_kernel"]
 
-def _build(scalar):  # noqa: C901
-    D = DK.get(scalar)
-    C = CK.get(scalar)
-    vec3 = D.vec3
-    ModelArrays, Work = D.ModelArrays, D.Work
-    IKWork = structs(scalar).IKWork
-    zero = scalar(0.0)
 
-    @wp.kernel(enable_backward=False, module="unique")
-    def ik_kernel(mdl: ModelArrays, model_id: wp.array(dtype=wp.int32), data_id: wp.array(dtype=wp.int32),
-                  targets: wp.array3d(dtype=vec3), valid: wp.array3d(dtype=wp.uint8), weights: wp.array2d(dtype=scalar),
-                  q: wp.array2d(dtype=scalar), w: Work, ik: IKWork, f0: int, f1: int, iters: int,
-                  damping: scalar, prior: scalar, q_out: wp.array3d(dtype=scalar), x_out: wp.array3d(dtype=vec3)):
-        """Frames f0..f1-1 of every trial; q holds the warm start and is left at the last frame."""
-        t = wp.tid()
-        v = model_id[t]
-        d = data_id[t]
-        n = mdl.n
-        H = ik.H[t]
-        Lc = ik.Lc[t]
-        g = ik.g[t]
-        for f in range(f0, f1):
+@wp.kernel(enable_backward=False, module="unique")
+def ik_kernel(mdl: Any, model_id: wp.array(dtype=wp.int32), data_id: wp.array(dtype=wp.int32),
+              targets: wp.array3d(dtype=Any), valid: wp.array3d(dtype=wp.uint8), weights: wp.array2d(dtype=Any),
+              q: wp.array2d(dtype=Any), w: Any, ik: Any, f0: int, f1: int, iters: int,
+              damping: Any, prior: Any, q_out: wp.array3d(dtype=Any), x_out: wp.array3d(dtype=Any)):
+    """Frames f0..f1-1 of every trial; q holds the warm start and is left at the last frame."""
+    zero = type(damping)(0.0)
+    t = wp.tid()
+    v = model_id[t]
+    d = data_id[t]
+    n = mdl.n
+    H = ik.H[t]
+    Lc = ik.Lc[t]
+    g = ik.g[t]
+    for f in range(f0, f1):
+        for i in range(n):
+            ik.qprev[t, i] = q[t, i]
+        for it in range(iters):
+            forward_kinematics(mdl, v, t, q, ik.qd0, w)
             for i in range(n):
-                ik.qprev[t, i] = q[t, i]
-            for it in range(iters):
-                D.forward_kinematics(mdl, v, t, q, ik.qd0, w)
-                for i in range(n):
-                    g[i] = prior * (q[t, i] - ik.qprev[t, i])
-                    for j in range(n):
-                        H[i, j] = zero
-                for m in range(mdl.nmarkers):
-                    wm = weights[t % weights.shape[0], m]
-                    if valid[d, f, m] != wp.uint8(0) and wm > zero:
-                        x = D.marker_position(mdl, v, t, m, w)
-                        r = x - targets[d, f, m]
-                        j = mdl.marker_link[m]
-                        while j >= 0:
-                            cj = w.sv[t, j] + wp.cross(w.sw[t, j], x)
-                            g[j] = g[j] + wm * wp.dot(cj, r)
-                            k = int(j)
-                            while k >= 0:
-                                ck = w.sv[t, k] + wp.cross(w.sw[t, k], x)
-                                H[j, k] = H[j, k] + wm * wp.dot(cj, ck)
-                                k = mdl.parent[k]
-                            j = mdl.parent[j]
-                for i in range(n):
-                    for j in range(i):
-                        H[j, i] = H[i, j]
-                    H[i, i] = H[i, i] * (scalar(1.0) + damping) + prior
-                C.cholesky(H, Lc, n, zero)
-                C.cho_solve(Lc, n, g)
-                for i in range(n):
-                    qi = q[t, i] - g[i]
-                    qi = wp.min(wp.max(qi, mdl.q_lower[i]), mdl.q_upper[i])
-                    q[t, i] = qi
-            # record the frame
-            D.forward_kinematics(mdl, v, t, q, ik.qd0, w)
+                g[i] = prior * (q[t, i] - ik.qprev[t, i])
+                for j in range(n):
+                    H[i, j] = zero
             for m in range(mdl.nmarkers):
-                x_out[t, f - f0, m] = D.marker_position(mdl, v, t, m, w)
+                wm = weights[t % weights.shape[0], m]
+                if valid[d, f, m] != wp.uint8(0) and wm > zero:
+                    x = marker_position(mdl, v, t, m, w)
+                    r = x - targets[d, f, m]
+                    j = mdl.marker_link[m]
+                    while j >= 0:
+                        cj = w.sv[t, j] + wp.cross(w.sw[t, j], x)
+                        g[j] = g[j] + wm * wp.dot(cj, r)
+                        k = int(j)
+                        while k >= 0:
+                            ck = w.sv[t, k] + wp.cross(w.sw[t, k], x)
+                            H[j, k] = H[j, k] + wm * wp.dot(cj, ck)
+                            k = mdl.parent[k]
+                        j = mdl.parent[j]
             for i in range(n):
-                q_out[t, f - f0, i] = q[t, i]
+                for j in range(i):
+                    H[j, i] = H[i, j]
+                H[i, i] = H[i, i] * (type(damping)(1.0) + damping) + prior
+            cholesky(H, Lc, n, zero)
+            cho_solve(Lc, n, g)
+            for i in range(n):
+                qi = q[t, i] - g[i]
+                qi = wp.min(wp.max(qi, mdl.q_lower[i]), mdl.q_upper[i])
+                q[t, i] = qi
+        # record the frame
+        forward_kinematics(mdl, v, t, q, ik.qd0, w)
+        for m in range(mdl.nmarkers):
+            x_out[t, f - f0, m] = marker_position(mdl, v, t, m, w)
+        for i in range(n):
+            q_out[t, f - f0, i] = q[t, i]
 
-    return SimpleNamespace(**{k: v for k, v in locals().items() if not k.startswith("_")})
+
+for _scalar in (wp.float32, wp.float64):  # both at import: the module's content is fixed
+    _S = structs(_scalar)
+    wp.overload(ik_kernel, {"mdl": _S.ModelArrays, "targets": wp.array3d(dtype=_S.vec3), "weights": wp.array2d(dtype=_scalar),
+                            "q": wp.array2d(dtype=_scalar), "w": _S.Work, "ik": _S.IKWork, "damping": _scalar,
+                            "prior": _scalar, "q_out": wp.array3d(dtype=_scalar), "x_out": wp.array3d(dtype=_S.vec3)})
+
+
+def _build(scalar):
+    """The IK kernel with the struct of its scratch for ``scalar``."""
+    return SimpleNamespace(ik_kernel=ik_kernel, IKWork=structs(scalar).IKWork)
 
 
 get = per_scalar(_build)
