@@ -36,7 +36,6 @@ def step_kernels(scalar, key: tuple = (), fast_math: bool = False):
     return get(scalar, *key)
 
 
-
 @wp.func
 def goal_at(g: Any, d: int, m: int, time: Any):
     """Desired position, velocity, acceleration of marker m at ``time`` [s], and whether it exists."""
