@@ -48,7 +48,7 @@ from ..types import POSTURE_JOINT, structs
 from . import linalg
 from .linalg import GENERIC_LOOPS, dot_rows, jacobi_eigvals
 
-__all__ = ["get", "FUNCTIONS", "add_path", "begin", "servo"]
+__all__ = ["get", "FUNCTIONS", "add_path", "begin", "servo", "finish", "error_estimate"]
 
 
 @wp.func
@@ -98,8 +98,48 @@ def servo(x: Any, xd: Any, xg: Any, vg: Any, ag: Any, kp: Any, kv: Any, vmax: An
         out = ag + (vg + vc - xd) * kv
     return out
 
+@wp.func
+def finish(mdl: Any, t: int, w: Any, c: Any, torque: wp.array(dtype=Any), unwhiten: wp.Function,
+           whitened_force: wp.Function):
+    """qdd = L^-1 D^-1/2 z and torque = A qdd + b + g (``unwhiten`` and ``whitened_force``: the
+    build's tree solves, ``dynamics.get`` or ``get_tree``)."""
+    Lt = w.L[t]
+    unwhiten(mdl, Lt, c.z[t], c.qdd[t])
+    for i in range(mdl.n):
+        torque[i] = w.bias[t, i]
+    whitened_force(mdl, Lt, c.z[t], torque)
 
-FUNCTIONS = tuple(getattr(linalg, n) for n in linalg.__all__ if n != "GENERIC_LOOPS") + (add_path, begin, servo)
+
+@wp.func
+def error_estimate(mdl: Any, t: int, w: Any, c: Any, unwhiten: wp.Function):
+    """dq = Jbar_x Dx_x (into c.dq) and the bound ||Jbar_x||_F ||Dx_x||, where per level
+    ||Jbar||_F^2 = trace((B U)^T (B U) (R R^T)^-1) with B = L^-1 D^-1/2 (needs report = 1);
+    ``unwhiten``: the build's tree solve."""
+    zero = type(c.dx2).dtype(0.0)
+    Lt = w.L[t]
+    n = mdl.n
+    unwhiten(mdl, Lt, c.zq[t], c.dq[t])
+    nb = c.nb[t]
+    jb2 = zero
+    b = int(0)
+    while b < nb:
+        s0 = c.lev_start[t, b]
+        k = int(0)
+        while b + k < nb and c.lev_start[t, b + k] == s0:
+            k += 1
+        for i in range(k):
+            unwhiten(mdl, Lt, c.U[t, s0 + i], c.Bw[t, i])
+        for i in range(k):  # symmetric: the diagonal once, the pairs i < j twice
+            jb2 += dot_rows(c.Bw[t, i], c.Bw[t, i], n) * c.Minv[t, s0 + i, s0 + i]
+            for j in range(i + 1, k):
+                jb2 += type(jb2)(2.0) * dot_rows(c.Bw[t, i], c.Bw[t, j], n) * c.Minv[t, s0 + i, s0 + j]
+        b = b + k
+    return wp.sqrt(wp.max(jb2, zero)) * wp.sqrt(c.dx2[t])
+
+
+
+FUNCTIONS = tuple(getattr(linalg, n) for n in linalg.__all__ if n != "GENERIC_LOOPS") + (add_path, begin, servo, finish,
+                                                                                       error_estimate)
 """Every module-level controller function (``get`` returns them with the build's own)."""
 
 
@@ -343,39 +383,6 @@ def _build(scalar, parent=None, marker_links=()):
         project_off_basis(pw, c.U[t], nb, sup, c.nsat[t], ns)
         for i in range(n):
             c.z[t, i] = c.z[t, i] + pw[i]
-
-    @wp.func
-    def finish(mdl: ModelArrays, t: int, w: Work, c: CWork, torque: wp.array(dtype=scalar)):
-        """qdd = L^-1 D^-1/2 z and torque = A qdd + b + g."""
-        Lt = w.L[t]
-        D.unwhiten(mdl, Lt, c.z[t], c.qdd[t])
-        for i in range(mdl.n):
-            torque[i] = w.bias[t, i]
-        D.whitened_force(mdl, Lt, c.z[t], torque)
-
-    @wp.func
-    def error_estimate(mdl: ModelArrays, t: int, w: Work, c: CWork):
-        """dq = Jbar_x Dx_x (into c.dq) and the bound ||Jbar_x||_F ||Dx_x||, where per level
-        ||Jbar||_F^2 = trace((B U)^T (B U) (R R^T)^-1) with B = L^-1 D^-1/2 (needs report = 1)."""
-        Lt = w.L[t]
-        n = mdl.n
-        D.unwhiten(mdl, Lt, c.zq[t], c.dq[t])
-        nb = c.nb[t]
-        jb2 = zero
-        b = int(0)
-        while b < nb:
-            s0 = c.lev_start[t, b]
-            k = int(0)
-            while b + k < nb and c.lev_start[t, b + k] == s0:
-                k += 1
-            for i in range(k):
-                D.unwhiten(mdl, Lt, c.U[t, s0 + i], c.Bw[t, i])
-            for i in range(k):  # symmetric: the diagonal once, the pairs i < j twice
-                jb2 += dot_rows(c.Bw[t, i], c.Bw[t, i], n) * c.Minv[t, s0 + i, s0 + i]
-                for j in range(i + 1, k):
-                    jb2 += two * dot_rows(c.Bw[t, i], c.Bw[t, j], n) * c.Minv[t, s0 + i, s0 + j]
-            b = b + k
-        return wp.sqrt(wp.max(jb2, zero)) * wp.sqrt(c.dx2[t])
 
     ns = {f.key: f for f in FUNCTIONS}
     ns.update({k: v for k, v in locals().items() if not k.startswith("_") and k != "ns"})

@@ -17,10 +17,13 @@ import warp as wp
 
 from .._warp import per_scalar
 from ..control import kernels as CK
+from ..control.kernels import error_estimate
 from ..dynamics import kernels as DK
+from ..dynamics.algorithms import dynamics_terms
+from ..dynamics.markers import marker_position
 from ..types import STATUS_DIVERGED, STATUS_OK, structs
 
-__all__ = ["get", "step_kernels", "SPLIT_KERNELS", "goal_at", "clock"]
+__all__ = ["get", "step_kernels", "SPLIT_KERNELS", "goal_at", "clock", "step_dynamics", "advance", "record"]
 
 SPLIT_KERNELS = ("split_dynamics_kernel", "split_levels_kernel", "split_finish_kernel", "split_advance_kernel")
 """The step as four kernels per control step, in launch order (see :mod:`mdcwarp.sim.plan`)."""
@@ -82,6 +85,61 @@ def clock(t: int, st: Any, g: Any, rec: Any, prm: Any):
     return active, time, slot, refresh
 
 
+@wp.func
+def step_dynamics(mdl: Any, v: int, t: int, st: Any, w: Any, ltdl_inplace: wp.Function):
+    """FK (with marker kinematics data), bias forces b + g, and A assembled into its LTDL factor
+    (``ltdl_inplace``: the build's factorisation)."""
+    dynamics_terms(mdl, v, t, st.q, st.qd, w, w.L[t])  # A is only needed as its factor: assemble it in place
+    ltdl_inplace(mdl, w.L[t])
+
+
+@wp.func
+def advance(mdl: Any, t: int, st: Any, w: Any, c: Any, prm: Any, torque: wp.array(dtype=Any), ltdl_solve: wp.Function):
+    """The simulated model: forward dynamics of the commanded torque (``ltdl_solve``: the build's
+    solve), semi-implicit Euler, and the divergence check (a trial with a NaN or a runaway speed
+    is frozen)."""
+    n = mdl.n
+    qdd = c.qdd[t]
+    for i in range(n):
+        qdd[i] = torque[i] - w.bias[t, i]
+    ltdl_solve(mdl, w.L[t], qdd)
+    bad = int(0)
+    for i in range(n):
+        nqd = st.qd[t, i] + prm.dt * qdd[i]
+        if not wp.isfinite(nqd) or wp.abs(nqd) > prm.qd_limit:
+            bad = 1
+    if bad != 0:
+        st.status[t] = STATUS_DIVERGED  # frozen at the last finite state
+    else:
+        for i in range(n):
+            st.qd[t, i] = st.qd[t, i] + prm.dt * qdd[i]
+            st.q[t, i] = st.q[t, i] + prm.dt * st.qd[t, i]
+        st.step[t] = st.step[t] + 1
+
+
+@wp.func
+def record(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: Any, c: Any, g: Any, rec: Any,
+           torque: wp.array(dtype=Any), unwhiten: wp.Function):
+    """Record slot ``slot`` of trial t: state, torque, joint-error estimate and bound, tracked and
+    goal markers (NaN where the goal is missing), rank (``unwhiten``: the build's tree solve)."""
+    n = mdl.n
+    rec.bound[t, slot] = error_estimate(mdl, t, w, c, unwhiten)
+    for i in range(n):
+        rec.q[t, slot, i] = st.q[t, i]
+        rec.qd[t, slot, i] = st.qd[t, i]
+        rec.torque[t, slot, i] = torque[i]
+        rec.dq[t, slot, i] = c.dq[t, i]
+    for m in range(mdl.nmarkers):
+        x = marker_position(mdl, v, t, m, w)
+        xg, vg, ag, ok = goal_at(g, d, m, time)
+        rec.x[t, slot, m] = x
+        if ok:
+            rec.goal[t, slot, m] = xg
+        else:
+            rec.goal[t, slot, m] = type(x)(type(time)(wp.nan))
+    rec.rank[t, slot] = c.nb[t]
+
+
 def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
     """Step kernels; ``parent`` (a skeleton's parent tuple) selects tree solves compiled for that
     skeleton (native straight-line code, see :mod:`mdcwarp.native`), None the generic
@@ -94,6 +152,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
     ModelArrays, Work, Tasks, CWork = D.ModelArrays, D.Work, C.Tasks, C.CWork
     zero = scalar(0.0)
     nan = scalar(float("nan"))
+    # the build's tree solves (generic or native), passed down to the module-level functions
+    ltdl_inplace, ltdl_solve, unwhiten, whitened_force = D.ltdl_inplace, D.ltdl_solve, D.unwhiten, D.whitened_force
 
     @wp.func
     def marker_levels(mdl: ModelArrays, v: int, t: int, d: int, time: scalar, slot: int,
@@ -142,32 +202,6 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
                     rec.level_err[t, slot, lev] = nan
 
     @wp.func
-    def record(mdl: ModelArrays, v: int, t: int, d: int, time: scalar, slot: int,
-               st: State, w: Work, c: CWork, g: Goals, rec: Record, torque: wp.array(dtype=scalar)):
-        n = mdl.n
-        rec.bound[t, slot] = C.error_estimate(mdl, t, w, c)
-        for i in range(n):
-            rec.q[t, slot, i] = st.q[t, i]
-            rec.qd[t, slot, i] = st.qd[t, i]
-            rec.torque[t, slot, i] = torque[i]
-            rec.dq[t, slot, i] = c.dq[t, i]
-        for m in range(mdl.nmarkers):
-            x = D.marker_position(mdl, v, t, m, w)
-            xg, vg, ag, ok = goal_at(g, d, m, time)
-            rec.x[t, slot, m] = x
-            if ok:
-                rec.goal[t, slot, m] = xg
-            else:
-                rec.goal[t, slot, m] = vec3(nan)
-        rec.rank[t, slot] = c.nb[t]
-
-    @wp.func
-    def dynamics_terms(mdl: ModelArrays, v: int, t: int, st: State, w: Work):
-        """FK (with marker kinematics data), bias forces b + g, and A assembled into its LTDL factor."""
-        D.dynamics_terms(mdl, v, t, st.q, st.qd, w, w.L[t])  # A is only needed as its factor: assemble it in place
-        D.ltdl_inplace(mdl, w.L[t])
-
-    @wp.func
     def task_levels(mdl: ModelArrays, v: int, t: int, d: int, time: scalar, slot: int, st: State, w: Work,
                     c: CWork, tasks: Tasks, g: Goals, rec: Record):
         """The joint-limit level (when on) and every marker level, in priority order."""
@@ -180,33 +214,11 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
     def control(mdl: ModelArrays, v: int, t: int, d: int, time: scalar, slot: int, use_posture: int, refresh: int,
                 st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record, torque: wp.array(dtype=scalar)):
         """Dynamics terms, every level, posture: commanded qdd (c.qdd) and ``torque``."""
-        dynamics_terms(mdl, v, t, st, w)
+        step_dynamics(mdl, v, t, st, w, ltdl_inplace)
         task_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec)
         if use_posture != 0:
             C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
-        C.finish(mdl, t, w, c, torque)
-
-    @wp.func
-    def advance(mdl: ModelArrays, t: int, st: State, w: Work, c: CWork, prm: Params, torque: wp.array(dtype=scalar)):
-        """The simulated model: forward dynamics of the commanded torque, semi-implicit Euler, and
-        the divergence check (a trial with a NaN or a runaway speed is frozen)."""
-        n = mdl.n
-        qdd = c.qdd[t]
-        for i in range(n):
-            qdd[i] = torque[i] - w.bias[t, i]
-        D.ltdl_solve(mdl, w.L[t], qdd)
-        bad = int(0)
-        for i in range(n):
-            nqd = st.qd[t, i] + prm.dt * qdd[i]
-            if not wp.isfinite(nqd) or wp.abs(nqd) > prm.qd_limit:
-                bad = 1
-        if bad != 0:
-            st.status[t] = STATUS_DIVERGED  # frozen at the last finite state
-        else:
-            for i in range(n):
-                st.qd[t, i] = st.qd[t, i] + prm.dt * qdd[i]
-                st.q[t, i] = st.q[t, i] + prm.dt * st.qd[t, i]
-            st.step[t] = st.step[t] + 1
+        C.finish(mdl, t, w, c, torque, unwhiten, whitened_force)
 
     fast = {"fast_math": True} if fast_math else None
 
@@ -223,8 +235,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
                 torque = c.torque[t]
                 control(mdl, v, t, d, time, slot, 1, refresh, st, w, c, tasks, g, rec, torque)
                 if slot >= 0:
-                    record(mdl, v, t, d, time, slot, st, w, c, g, rec, torque)
-                advance(mdl, t, st, w, c, prm, torque)
+                    record(mdl, v, t, d, time, slot, st, w, c, g, rec, torque, unwhiten)
+                advance(mdl, t, st, w, c, prm, torque, ltdl_solve)
 
     # The same step as four kernels per control step (SPLIT_KERNELS): each stage gets its own
     # register allocation (fused, the native straight-line solves spill on a GPU).
@@ -234,7 +246,7 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
         t = wp.tid()
         active, time, slot, refresh = clock(t, st, g, rec, prm)
         if active != 0:
-            dynamics_terms(mdl, st.model_id[t], t, st, w)
+            step_dynamics(mdl, st.model_id[t], t, st, w, ltdl_inplace)
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_levels_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
@@ -251,7 +263,7 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
         active, time, slot, refresh = clock(t, st, g, rec, prm)
         if active != 0:
             C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
-            C.finish(mdl, t, w, c, c.torque[t])
+            C.finish(mdl, t, w, c, c.torque[t], unwhiten, whitened_force)
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_advance_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
@@ -260,8 +272,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
         active, time, slot, refresh = clock(t, st, g, rec, prm)
         if active != 0:
             if slot >= 0:
-                record(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, g, rec, c.torque[t])
-            advance(mdl, t, st, w, c, prm, c.torque[t])
+                record(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, g, rec, c.torque[t], unwhiten)
+            advance(mdl, t, st, w, c, prm, c.torque[t], ltdl_solve)
 
     @wp.kernel(enable_backward=False, module="unique")
     def controller_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
