@@ -384,9 +384,11 @@ def _build(scalar, parent=None, marker_links=()):
         for i in range(n):
             c.z[t, i] = c.z[t, i] + pw[i]
 
-    ns = {f.key: f for f in FUNCTIONS}
-    ns.update({k: v for k, v in locals().items() if not k.startswith("_") and k != "ns"})
-    return SimpleNamespace(**ns)
+    build = dict(Tasks=Tasks, CWork=CWork, ModelArrays=ModelArrays, Work=Work, dot_sup=dot_sup, sub_sup=sub_sup,
+                 add2_sup=add2_sup, mgs_rows=mgs_rows, proj_off=proj_off, cholesky=cholesky, cho_solve=cho_solve,
+                 gram_rhs=gram_rhs, project_off_basis=project_off_basis, resolve_level=resolve_level,
+                 joint_limit_level=joint_limit_level, posture=posture)
+    return SimpleNamespace(**{**{f.key: f for f in FUNCTIONS}, **build})  # the build's loops over the generic ones
 
 
 get = per_scalar(_build)

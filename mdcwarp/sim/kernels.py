@@ -288,7 +288,10 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
         for i in range(n):
             qdd_out[t, i] = c.qdd[t, i]
 
-    return SimpleNamespace(**{k: v for k, v in locals().items() if not k.startswith("_")})
+    return SimpleNamespace(step_kernel=step_kernel, split_dynamics_kernel=split_dynamics_kernel,
+                           split_levels_kernel=split_levels_kernel, split_finish_kernel=split_finish_kernel,
+                           split_advance_kernel=split_advance_kernel, controller_kernel=controller_kernel,
+                           marker_levels=marker_levels, task_levels=task_levels, control=control)
 
 
 get = per_scalar(_build)
