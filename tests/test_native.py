@@ -11,7 +11,8 @@ import pytest
 import warp as wp
 
 from conftest import devices
-from mdcwarp.control import kernels as CK
+from mdcwarp import native as native_code
+from mdcwarp.control.linalg import GENERIC_LOOPS
 from mdcwarp.dynamics import kernels as DK
 from mdcwarp.types import structs
 
@@ -155,6 +156,7 @@ def test_tree_functions_native_against_generic_and_dense(tree, dtype, device):
     scalar = wp.float64 if dtype == "float64" else wp.float32
     parent, marker_links = TREES[tree], MARKER_LINKS[tree]
     P = _tree_problem(parent, marker_links, np.float64 if dtype == "float64" else np.float32, np.random.default_rng(7))
+    assert DK.get_tree(scalar, parent, marker_links).ltdl_solve is not DK.get(scalar).ltdl_solve  # two codes compared
     gen = _run_tree(scalar, parent, marker_links, False, P, device)
     nat = _run_tree(scalar, parent, marker_links, True, P, device)
     ref = _tree_reference(parent, P)
@@ -169,7 +171,7 @@ def test_tree_functions_native_against_generic_and_dense(tree, dtype, device):
 @functools.cache
 def _loop_kernel(scalar, native):
     """A kernel running every controller loop of the generic or the native build."""
-    C = CK.get(scalar, (-1, 0), (1,)) if native else CK.get(scalar)
+    C = native_code.loop_funcs(scalar) if native else GENERIC_LOOPS
 
     @wp.kernel(enable_backward=False, module="unique")
     def loop_kernel(a: wp.array2d(dtype=scalar), b: wp.array2d(dtype=scalar), sup: wp.array2d(dtype=wp.int32),
@@ -251,6 +253,7 @@ def test_controller_loops_native_against_generic(device, dtype, k0, r, p, book, 
     Independent checks: the Cholesky factor reproduces G + lam2 I, the solve inverts it."""
     scalar = wp.float64 if dtype == "float64" else wp.float32
     P = _loop_problem(11, np.random.default_rng(3))
+    assert native_code.loop_funcs(scalar).dot_sup is not GENERIC_LOOPS.dot_sup  # two codes compared
     gen = _run_loops(scalar, False, P, device, k0, r, p, book, k, lam2)
     nat = _run_loops(scalar, True, P, device, k0, r, p, book, k, lam2)
     tol = 1e-10 if dtype == "float64" else 5e-4

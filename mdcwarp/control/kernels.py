@@ -43,12 +43,13 @@ import warp as wp
 
 from .. import native
 from .._warp import per_scalar
-from ..dynamics import kernels as DK
+from ..dynamics.factor import whiten_row1
 from ..types import POSTURE_JOINT, structs
 from . import linalg
 from .linalg import GENERIC_LOOPS, dot_rows, jacobi_eigvals
 
-__all__ = ["get", "FUNCTIONS", "add_path", "begin", "servo", "finish", "error_estimate"]
+__all__ = ["get", "FUNCTIONS", "JACOBI_TOL", "add_path", "begin", "servo", "finish", "error_estimate", "project_off_basis",
+           "resolve_level", "joint_limit_level", "posture"]
 
 
 @wp.func
@@ -138,257 +139,271 @@ def error_estimate(mdl: Any, t: int, w: Any, c: Any, unwhiten: wp.Function):
 
 
 
-FUNCTIONS = tuple(getattr(linalg, n) for n in linalg.__all__ if n != "GENERIC_LOOPS") + (add_path, begin, servo, finish,
-                                                                                       error_estimate)
-"""Every module-level controller function (``get`` returns them with the build's own)."""
+@wp.func
+def project_off_basis(y: wp.array(dtype=Any), U: wp.array2d(dtype=Any), nb: int,
+                      sup: wp.array(dtype=wp.int32), k0: int, ns: int, proj_off: wp.Function):
+    """y -= U[:nb]^T U[:nb] y for a support vector y: the saturated coordinates (U[:k0] spans
+    them exactly) are zeroed, the rest is modified Gram-Schmidt against U[k0:nb] (``proj_off``:
+    the build's, generic or native)."""
+    for kk in range(k0):
+        y[sup[kk]] = type(y).dtype(0.0)
+    proj_off(y, U, k0, nb, sup, k0, ns)
+
+
+
+@wp.func
+def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jacobi_tol: Any,
+                  dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
+                  cho_solve: wp.Function, gram_rhs: wp.Function):
+    """Resolve one level whose r whitened rows, eacc, epos and rn (the rows' squared norms,
+    raw Lambda^-1 diagonal) are in place.
+
+    Rank-revealing step: modified Gram-Schmidt with pivoting on the rows projected off the
+    higher levels gives k orthonormal basis vectors u~ and the coefficients R (k x r) of the
+    rows on them (J~_{k|<k} = R^T U~^T); rows whose residual falls below sr_eps x the level's
+    largest raw Lambda^-1 diagonal add no direction. The level's share of z is the damped
+    least-squares solution U~ (R R^T + lambda^2)^-1 R e. Returns (condition number of the kept
+    part of Lambda^-1_{k|<k} (only when ``report``), rank added). ``jacobi_tol``: the eigenvalue
+    iteration's tolerance (``JACOBI_TOL``); the loops and solves: the build's (``control.linalg``
+    or ``native.loop_funcs``)."""
+    zero = type(tasks.sr_eps)(0.0)
+    one = type(tasks.sr_eps)(1.0)
+    tiny = type(tasks.sr_eps)(1e-30)
+    n = mdl.n
+    r_all = r
+    Jr = c.Jr[t]
+    U = c.U[t]
+    rn = c.rn[t]
+    sup = c.sup[t]
+    ns = c.nsup[t]
+    k0 = c.nsat[t]
+    ref = zero
+    for a in range(r):
+        ref = wp.max(ref, rn[a])
+    nb0 = c.nb[t]
+    if nb0 >= n:  # the higher levels took every direction: nothing is left for this one
+        r = 0
+    # prioritized rows J~_{k|<k}: off the higher levels' basis (project_off_basis, all rows
+    # against one basis vector at a time); rows and basis vectors carry the range of support
+    # positions outside which they are zero, and only positions >= k0 remain
+    rlo = c.rlo[t]
+    rhi = c.rhi[t]
+    ulo = c.ulo[t]
+    uhi = c.uhi[t]
+    for a in range(r):
+        for kk in range(rlo[a], wp.min(rhi[a], k0)):
+            Jr[a, sup[kk]] = zero
+        rlo[a] = wp.max(rlo[a], k0)
+    for b in range(k0, nb0):
+        mgs_rows(Jr, r, -1, rn, rn, U[b], sup, wp.max(ulo[b], k0), uhi[b], rlo, rhi, 0)
+    for a in range(r):
+        rn[a] = zero
+        if rlo[a] < rhi[a]:
+            rn[a] = dot_sup(Jr[a], Jr[a], sup, rlo[a], rhi[a])
+    cut = wp.max(tasks.sr_eps * ref, tiny)
+    Rc = c.Rc[t]
+    k = int(0)
+    for it in range(r):
+        p = int(-1)
+        best = cut
+        for a in range(r):
+            if rn[a] > best:
+                best = rn[a]
+                p = a
+        if p < 0 or nb0 + k >= ns:  # no row left above the cut, or the support is spanned
+            break
+        plo = rlo[p]
+        phi = rhi[p]
+        sq = wp.sqrt(dot_sup(Jr[p], Jr[p], sup, plo, phi))  # exact norm of the pivot (rn is downdated)
+        Un = U[nb0 + k]
+        for i in range(n):  # every entry (the consumers read all n): zero outside the row's range
+            Un[i] = zero
+        for kk in range(plo, phi):
+            Un[sup[kk]] = Jr[p, sup[kk]] / sq
+        ulo[nb0 + k] = plo
+        uhi[nb0 + k] = phi
+        Rc[k, p] = sq
+        rn[p] = zero  # the pivot row is not read again (the level clears its rows at the end)
+        mgs_rows(Jr, r, p, rn, Rc[k], Un, sup, plo, phi, rlo, rhi, 1)
+        k += 1
+    cond = zero
+    if k > 0:
+        G = c.G[t]
+        E = c.E[t]
+        Vm = c.V[t]
+        ya = c.ya[t]
+        yp = c.yp[t]
+        gram_rhs(Rc, k, r, G, c.eacc[t], c.epos[t], ya, yp)
+        cholesky(G, E, k, zero)
+        cho_solve(E, k, yp)
+        lam = tasks.sr_damp * ref
+        if lam > zero:
+            cholesky(G, Vm, k, lam * lam)
+            cho_solve(Vm, k, ya)
+        else:
+            cho_solve(E, k, ya)
+        z = c.z[t]
+        zq = c.zq[t]
+        for i in range(k):
+            add2_sup(z, ya[i], zq, yp[i], U[nb0 + i], sup, ulo[nb0 + i], uhi[nb0 + i])
+        c.lev_start[t, nb0 + k] = nb0 + k
+        for i in range(k):
+            c.lev_start[t, nb0 + i] = nb0
+        if report != 0:
+            # (R R^T)^-1 block for the joint-error bound, then the eigenvalues of R R^T
+            Mi = c.Minv[t]
+            for j in range(k):
+                for i in range(k):
+                    ya[i] = zero
+                ya[j] = one
+                cho_solve(E, k, ya)
+                for i in range(k):
+                    Mi[nb0 + i, nb0 + j] = ya[i]
+            for i in range(k):
+                for j in range(k):
+                    E[i, j] = G[i, j]
+            jacobi_eigvals(E, k, 20, jacobi_tol)
+            smax = zero
+            smin = type(tasks.sr_eps)(1e30)
+            for i in range(k):
+                smax = wp.max(smax, E[i, i])
+                smin = wp.min(smin, E[i, i])
+            cond = smax / wp.max(smin, smax * type(tasks.sr_eps)(1e-16))
+    # leave the rows all zero for the next level (every write to them was inside their
+    # ranges): the marker rows are then built without clearing all n entries first
+    for a in range(r_all):
+        for kk in range(c.rlo[t, a], c.rhi[t, a]):
+            Jr[a, sup[kk]] = zero
+    c.nb[t] = nb0 + k
+    if nb0 + k == ns:  # the tasks so far span every support coordinate
+        c.nsat[t] = ns
+    ep2 = zero
+    for a in range(r_all):
+        ep2 += c.epos[t, a] * c.epos[t, a]
+    c.dx2[t] = c.dx2[t] + ep2
+    return cond, k
+
+
+
+@wp.func
+def joint_limit_level(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any),
+                      w: Any, c: Any, tasks: Any, jacobi_tol: Any, dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
+                      cho_solve: wp.Function, gram_rhs: wp.Function):
+    """Top level: joints inside ``jl_margin`` of a limit get a row pushing them back out
+    (qdd_i* = jl_kp (limit - q_i) - jl_kv qd_i). Loops and solves: the build's, as in
+    ``resolve_level``."""
+    zero = type(tasks.sr_eps)(0.0)
+    n = mdl.n
+    R = c.Jr.shape[1]
+    Lt = w.L[t]
+    Jr = c.Jr[t]
+    r = int(0)
+    for i in range(n):
+        lo = mdl.q_lower[i] + tasks.jl_margin
+        hi = mdl.q_upper[i] - tasks.jl_margin
+        qi = q[t, i]
+        target = qi
+        if qi < lo:
+            target = lo
+        if qi > hi:
+            target = hi
+        if target != qi and r < R:
+            for k in range(n):
+                Jr[r, k] = zero
+            Jr[r, i] = type(tasks.sr_eps)(1.0)
+            whiten_row1(mdl, Lt, i, Jr, r)
+            plo, phi = add_path(mdl, t, c, i)
+            c.rlo[t, r] = plo
+            c.rhi[t, r] = phi
+            c.eacc[t, r] = tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i] - dot_sup(Jr[r], c.z[t], c.sup[t], 0, c.nsup[t])
+            c.epos[t, r] = zero
+            c.rn[t, r] = dot_sup(Jr[r], Jr[r], c.sup[t], 0, c.nsup[t])
+            r += 1
+    if r > 0:
+        resolve_level(mdl, t, r, c, tasks, 0, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve,
+                      gram_rhs)
+
+
+
+@wp.func
+def posture(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any), w: Any, c: Any, tasks: Any,
+            refresh: int, whiten: wp.Function, whitened_force: wp.Function, dot_sup: wp.Function,
+            sub_sup: wp.Function, proj_off: wp.Function):
+    """z += the posture acceleration p = kp (q_n - q) - kv qd, restricted to the null space of
+    every task level.
+
+    ``post_metric`` 1 (joint): p is first projected Euclidean-orthogonally in joint space off
+    the task rows (their joint-space span is L^T D^1/2 U~, orthonormalised into c.Vq), so the
+    null-space motion is the one closest to p in radians (metres for root slides). 0 (mass):
+    p is projected A-orthogonally only (dynamically consistent, U~ in whitened coordinates);
+    that lets a posture error on a heavy joint drive light joints (forearm, hand) far off.
+    Either way the result is finally projected off U~, so the higher levels stay untouched
+    exactly; the joint-space basis is only a preference inside that null space, so it is
+    rebuilt when ``refresh`` is set (once per capture frame) and reused in between. The tree
+    solves and loops are the build's (``dynamics.get``/``get_tree``, ``control.linalg`` or
+    ``native.loop_funcs``)."""
+    zero = type(tasks.sr_eps)(0.0)
+    one = type(tasks.sr_eps)(1.0)
+    tiny = type(tasks.sr_eps)(1e-30)
+    n = mdl.n
+    qn = tasks.q_nominal[t % tasks.q_nominal.shape[0]]
+    kp = tasks.post_kp[t]
+    kv = tasks.post_kv[t]
+    p = c.post_acc[t]
+    pw = c.post_acc_w[t]
+    nb = c.nb[t]
+    Lt = w.L[t]
+    if c.nsat[t] >= n:  # the tasks take every direction: no null space is left
+        return
+    for i in range(n):
+        p[i] = tasks.post_mask[i] * kp * (qn[i] - q[t, i]) - kv * qd[t, i]
+    sup = c.sup[t]
+    ns = c.nsup[t]
+    if tasks.post_metric == POSTURE_JOINT:
+        # L^T D^1/2 keeps the support (it is ancestor-closed), so V lives there too
+        V = c.Vq[t]
+        if refresh != 0 or c.nv[t] < 0:
+            kept = int(0)
+            for b in range(nb):
+                Vb = V[kept]
+                for i in range(n):
+                    Vb[i] = zero
+                whitened_force(mdl, Lt, c.U[t, b], Vb)  # joint-space direction of a task row
+                nrm0 = dot_sup(Vb, Vb, sup, 0, ns)
+                for a in range(kept):
+                    sub_sup(Vb, dot_sup(V[a], Vb, sup, 0, ns), V[a], sup, 0, ns)
+                nrm = dot_sup(Vb, Vb, sup, 0, ns)
+                if nrm > tasks.sr_eps * nrm0 and nrm > tiny:
+                    sc = one / wp.sqrt(nrm)
+                    for kk in range(ns):
+                        Vb[sup[kk]] = Vb[sup[kk]] * sc
+                    kept += 1
+            c.nv[t] = kept
+        proj_off(p, V, 0, c.nv[t], sup, 0, ns)
+    whiten(mdl, Lt, p, pw)
+    project_off_basis(pw, c.U[t], nb, sup, c.nsat[t], ns, proj_off)
+    for i in range(n):
+        c.z[t, i] = c.z[t, i] + pw[i]
+
+
+FUNCTIONS = tuple(getattr(linalg, n) for n in linalg.__all__ if n != "GENERIC_LOOPS") + (
+    add_path, begin, servo, finish, error_estimate, project_off_basis, resolve_level, joint_limit_level, posture)
+"""Every controller function (``get`` returns them with the build's loops and solves)."""
+
+JACOBI_TOL = {wp.float32: 1e-13, wp.float64: 1e-28}
+"""Stopping tolerance of the Jacobi eigenvalue iteration per scalar type (off-diagonal sum of
+squares against the diagonal's)."""
 
 
 def _build(scalar, parent=None, marker_links=()):
-    """The controller functions that call a tree solve or a loop a native build replaces, for
-    ``scalar``; ``parent`` (a skeleton's parent tuple) selects the tree solves and loops compiled
-    for that skeleton (:mod:`mdcwarp.native`), None the generic ones. Returns them with every
-    module-level function, the loops in use and the structs, as one namespace."""
-    D = DK.get(scalar) if parent is None else DK.get_tree(scalar, parent, marker_links)
+    """The controller for ``scalar``: every module-level function, the loops and solves of the
+    build (``parent`` given, a skeleton's parent tuple: the native ones of :mod:`mdcwarp.native`,
+    which do not depend on the skeleton; None: the generic ones of :mod:`.linalg`), the Jacobi
+    tolerance and the structs, as one namespace."""
     S = structs(scalar)
-    Tasks, CWork, ModelArrays, Work = S.Tasks, S.CWork, S.ModelArrays, S.Work
-    zero = scalar(0.0)
-    one = scalar(1.0)
-    two = scalar(2.0)
-    tiny = scalar(1e-30)
-    jacobi_tol = scalar(1e-28) if scalar == wp.float64 else scalar(1e-13)
     loops = GENERIC_LOOPS if parent is None else native.loop_funcs(scalar)  # native: unrolled by four
-    dot_sup, sub_sup, add2_sup, mgs_rows, proj_off = loops.dot_sup, loops.sub_sup, loops.add2_sup, loops.mgs_rows, \
-        loops.proj_off
-    cholesky, cho_solve, gram_rhs = loops.cholesky, loops.cho_solve, loops.gram_rhs
-
-    @wp.func
-    def project_off_basis(y: wp.array(dtype=scalar), U: wp.array2d(dtype=scalar), nb: int,
-                          sup: wp.array(dtype=wp.int32), k0: int, ns: int):
-        """y -= U[:nb]^T U[:nb] y for a support vector y: the saturated coordinates (U[:k0] spans
-        them exactly) are zeroed, the rest is modified Gram-Schmidt against U[k0:nb]."""
-        for kk in range(k0):
-            y[sup[kk]] = zero
-        proj_off(y, U, k0, nb, sup, k0, ns)
-
-
-    @wp.func
-    def resolve_level(mdl: ModelArrays, t: int, r: int, c: CWork, tasks: Tasks, report: int):
-        """Resolve one level whose r whitened rows, eacc, epos and rn (the rows' squared norms,
-        raw Lambda^-1 diagonal) are in place.
-
-        Rank-revealing step: modified Gram-Schmidt with pivoting on the rows projected off the
-        higher levels gives k orthonormal basis vectors u~ and the coefficients R (k x r) of the
-        rows on them (J~_{k|<k} = R^T U~^T); rows whose residual falls below sr_eps x the level's
-        largest raw Lambda^-1 diagonal add no direction. The level's share of z is the damped
-        least-squares solution U~ (R R^T + lambda^2)^-1 R e. Returns (condition number of the kept
-        part of Lambda^-1_{k|<k} (only when ``report``), rank added)."""
-        n = mdl.n
-        r_all = r
-        Jr = c.Jr[t]
-        U = c.U[t]
-        rn = c.rn[t]
-        sup = c.sup[t]
-        ns = c.nsup[t]
-        k0 = c.nsat[t]
-        ref = zero
-        for a in range(r):
-            ref = wp.max(ref, rn[a])
-        nb0 = c.nb[t]
-        if nb0 >= n:  # the higher levels took every direction: nothing is left for this one
-            r = 0
-        # prioritized rows J~_{k|<k}: off the higher levels' basis (project_off_basis, all rows
-        # against one basis vector at a time); rows and basis vectors carry the range of support
-        # positions outside which they are zero, and only positions >= k0 remain
-        rlo = c.rlo[t]
-        rhi = c.rhi[t]
-        ulo = c.ulo[t]
-        uhi = c.uhi[t]
-        for a in range(r):
-            for kk in range(rlo[a], wp.min(rhi[a], k0)):
-                Jr[a, sup[kk]] = zero
-            rlo[a] = wp.max(rlo[a], k0)
-        for b in range(k0, nb0):
-            mgs_rows(Jr, r, -1, rn, rn, U[b], sup, wp.max(ulo[b], k0), uhi[b], rlo, rhi, 0)
-        for a in range(r):
-            rn[a] = zero
-            if rlo[a] < rhi[a]:
-                rn[a] = dot_sup(Jr[a], Jr[a], sup, rlo[a], rhi[a])
-        cut = wp.max(tasks.sr_eps * ref, tiny)
-        Rc = c.Rc[t]
-        k = int(0)
-        for it in range(r):
-            p = int(-1)
-            best = cut
-            for a in range(r):
-                if rn[a] > best:
-                    best = rn[a]
-                    p = a
-            if p < 0 or nb0 + k >= ns:  # no row left above the cut, or the support is spanned
-                break
-            plo = rlo[p]
-            phi = rhi[p]
-            sq = wp.sqrt(dot_sup(Jr[p], Jr[p], sup, plo, phi))  # exact norm of the pivot (rn is downdated)
-            Un = U[nb0 + k]
-            for i in range(n):  # every entry (the consumers read all n): zero outside the row's range
-                Un[i] = zero
-            for kk in range(plo, phi):
-                Un[sup[kk]] = Jr[p, sup[kk]] / sq
-            ulo[nb0 + k] = plo
-            uhi[nb0 + k] = phi
-            Rc[k, p] = sq
-            rn[p] = zero  # the pivot row is not read again (the level clears its rows at the end)
-            mgs_rows(Jr, r, p, rn, Rc[k], Un, sup, plo, phi, rlo, rhi, 1)
-            k += 1
-        cond = zero
-        if k > 0:
-            G = c.G[t]
-            E = c.E[t]
-            Vm = c.V[t]
-            ya = c.ya[t]
-            yp = c.yp[t]
-            gram_rhs(Rc, k, r, G, c.eacc[t], c.epos[t], ya, yp)
-            cholesky(G, E, k, zero)
-            cho_solve(E, k, yp)
-            lam = tasks.sr_damp * ref
-            if lam > zero:
-                cholesky(G, Vm, k, lam * lam)
-                cho_solve(Vm, k, ya)
-            else:
-                cho_solve(E, k, ya)
-            z = c.z[t]
-            zq = c.zq[t]
-            for i in range(k):
-                add2_sup(z, ya[i], zq, yp[i], U[nb0 + i], sup, ulo[nb0 + i], uhi[nb0 + i])
-            c.lev_start[t, nb0 + k] = nb0 + k
-            for i in range(k):
-                c.lev_start[t, nb0 + i] = nb0
-            if report != 0:
-                # (R R^T)^-1 block for the joint-error bound, then the eigenvalues of R R^T
-                Mi = c.Minv[t]
-                for j in range(k):
-                    for i in range(k):
-                        ya[i] = zero
-                    ya[j] = one
-                    cho_solve(E, k, ya)
-                    for i in range(k):
-                        Mi[nb0 + i, nb0 + j] = ya[i]
-                for i in range(k):
-                    for j in range(k):
-                        E[i, j] = G[i, j]
-                jacobi_eigvals(E, k, 20, jacobi_tol)
-                smax = zero
-                smin = scalar(1e30)
-                for i in range(k):
-                    smax = wp.max(smax, E[i, i])
-                    smin = wp.min(smin, E[i, i])
-                cond = smax / wp.max(smin, smax * scalar(1e-16))
-        # leave the rows all zero for the next level (every write to them was inside their
-        # ranges): the marker rows are then built without clearing all n entries first
-        for a in range(r_all):
-            for kk in range(c.rlo[t, a], c.rhi[t, a]):
-                Jr[a, sup[kk]] = zero
-        c.nb[t] = nb0 + k
-        if nb0 + k == ns:  # the tasks so far span every support coordinate
-            c.nsat[t] = ns
-        ep2 = zero
-        for a in range(r_all):
-            ep2 += c.epos[t, a] * c.epos[t, a]
-        c.dx2[t] = c.dx2[t] + ep2
-        return cond, k
-
-    @wp.func
-    def joint_limit_level(mdl: ModelArrays, t: int, q: wp.array2d(dtype=scalar), qd: wp.array2d(dtype=scalar),
-                          w: Work, c: CWork, tasks: Tasks):
-        """Top level: joints inside ``jl_margin`` of a limit get a row pushing them back out
-        (qdd_i* = jl_kp (limit - q_i) - jl_kv qd_i)."""
-        n = mdl.n
-        R = c.Jr.shape[1]
-        Lt = w.L[t]
-        Jr = c.Jr[t]
-        r = int(0)
-        for i in range(n):
-            lo = mdl.q_lower[i] + tasks.jl_margin
-            hi = mdl.q_upper[i] - tasks.jl_margin
-            qi = q[t, i]
-            target = qi
-            if qi < lo:
-                target = lo
-            if qi > hi:
-                target = hi
-            if target != qi and r < R:
-                for k in range(n):
-                    Jr[r, k] = zero
-                Jr[r, i] = one
-                D.whiten_row1(mdl, Lt, i, Jr, r)
-                plo, phi = add_path(mdl, t, c, i)
-                c.rlo[t, r] = plo
-                c.rhi[t, r] = phi
-                c.eacc[t, r] = tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i] - dot_sup(Jr[r], c.z[t], c.sup[t], 0, c.nsup[t])
-                c.epos[t, r] = zero
-                c.rn[t, r] = dot_sup(Jr[r], Jr[r], c.sup[t], 0, c.nsup[t])
-                r += 1
-        if r > 0:
-            resolve_level(mdl, t, r, c, tasks, 0)
-
-    @wp.func
-    def posture(mdl: ModelArrays, t: int, q: wp.array2d(dtype=scalar), qd: wp.array2d(dtype=scalar),
-                w: Work, c: CWork, tasks: Tasks, refresh: int):
-        """z += the posture acceleration p = kp (q_n - q) - kv qd, restricted to the null space of
-        every task level.
-
-        ``post_metric`` 1 (joint): p is first projected Euclidean-orthogonally in joint space off
-        the task rows (their joint-space span is L^T D^1/2 U~, orthonormalised into c.Vq), so the
-        null-space motion is the one closest to p in radians (metres for root slides). 0 (mass):
-        p is projected A-orthogonally only (dynamically consistent, U~ in whitened coordinates);
-        that lets a posture error on a heavy joint drive light joints (forearm, hand) far off.
-        Either way the result is finally projected off U~, so the higher levels stay untouched
-        exactly; the joint-space basis is only a preference inside that null space, so it is
-        rebuilt when ``refresh`` is set (once per capture frame) and reused in between."""
-        n = mdl.n
-        qn = tasks.q_nominal[t % tasks.q_nominal.shape[0]]
-        kp = tasks.post_kp[t]
-        kv = tasks.post_kv[t]
-        p = c.post_acc[t]
-        pw = c.post_acc_w[t]
-        nb = c.nb[t]
-        Lt = w.L[t]
-        if c.nsat[t] >= n:  # the tasks take every direction: no null space is left
-            return
-        for i in range(n):
-            p[i] = tasks.post_mask[i] * kp * (qn[i] - q[t, i]) - kv * qd[t, i]
-        sup = c.sup[t]
-        ns = c.nsup[t]
-        if tasks.post_metric == POSTURE_JOINT:
-            # L^T D^1/2 keeps the support (it is ancestor-closed), so V lives there too
-            V = c.Vq[t]
-            if refresh != 0 or c.nv[t] < 0:
-                kept = int(0)
-                for b in range(nb):
-                    Vb = V[kept]
-                    for i in range(n):
-                        Vb[i] = zero
-                    D.whitened_force(mdl, Lt, c.U[t, b], Vb)  # joint-space direction of a task row
-                    nrm0 = dot_sup(Vb, Vb, sup, 0, ns)
-                    for a in range(kept):
-                        sub_sup(Vb, dot_sup(V[a], Vb, sup, 0, ns), V[a], sup, 0, ns)
-                    nrm = dot_sup(Vb, Vb, sup, 0, ns)
-                    if nrm > tasks.sr_eps * nrm0 and nrm > tiny:
-                        sc = one / wp.sqrt(nrm)
-                        for kk in range(ns):
-                            Vb[sup[kk]] = Vb[sup[kk]] * sc
-                        kept += 1
-                c.nv[t] = kept
-            proj_off(p, V, 0, c.nv[t], sup, 0, ns)
-        D.whiten(mdl, Lt, p, pw)
-        project_off_basis(pw, c.U[t], nb, sup, c.nsat[t], ns)
-        for i in range(n):
-            c.z[t, i] = c.z[t, i] + pw[i]
-
-    build = dict(Tasks=Tasks, CWork=CWork, ModelArrays=ModelArrays, Work=Work, dot_sup=dot_sup, sub_sup=sub_sup,
-                 add2_sup=add2_sup, mgs_rows=mgs_rows, proj_off=proj_off, cholesky=cholesky, cho_solve=cho_solve,
-                 gram_rhs=gram_rhs, project_off_basis=project_off_basis, resolve_level=resolve_level,
-                 joint_limit_level=joint_limit_level, posture=posture)
-    return SimpleNamespace(**{**{f.key: f for f in FUNCTIONS}, **build})  # the build's loops over the generic ones
+    return SimpleNamespace(**{f.key: f for f in FUNCTIONS}, Tasks=S.Tasks, CWork=S.CWork,
+                           jacobi_tol=scalar(JACOBI_TOL[scalar]), loops=loops)
 
 
 get = per_scalar(_build)

@@ -152,8 +152,14 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
     ModelArrays, Work, Tasks, CWork = D.ModelArrays, D.Work, C.Tasks, C.CWork
     zero = scalar(0.0)
     nan = scalar(float("nan"))
-    # the build's tree solves (generic or native), passed down to the module-level functions
-    ltdl_inplace, ltdl_solve, unwhiten, whitened_force = D.ltdl_inplace, D.ltdl_solve, D.unwhiten, D.whitened_force
+    # the build's tree solves, loops and small solves (generic or native), passed down to the
+    # module-level functions as arguments
+    ltdl_inplace, ltdl_solve, whiten, unwhiten, whitened_force = D.ltdl_inplace, D.ltdl_solve, D.whiten, D.unwhiten, \
+        D.whitened_force
+    L = C.loops
+    dot_sup, sub_sup, add2_sup, mgs_rows, proj_off = L.dot_sup, L.sub_sup, L.add2_sup, L.mgs_rows, L.proj_off
+    cholesky, cho_solve, gram_rhs = L.cholesky, L.cho_solve, L.gram_rhs
+    jacobi_tol = C.jacobi_tol
 
     @wp.func
     def marker_levels(mdl: ModelArrays, v: int, t: int, d: int, time: scalar, slot: int,
@@ -193,7 +199,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
                             c.eacc[t, r + k] = acc[k] - xdd[k] - c.eacc[t, r + k]
                             c.epos[t, r + k] = e[k] - c.epos[t, r + k]
                         r += 3
-            cond, added = C.resolve_level(mdl, t, r, c, tasks, int(slot >= 0))
+            cond, added = C.resolve_level(mdl, t, r, c, tasks, int(slot >= 0), jacobi_tol, dot_sup, add2_sup, mgs_rows,
+                                          cholesky, cho_solve, gram_rhs)
             if slot >= 0 and lev < rec.level_err.shape[2]:
                 rec.cond[t, slot, lev] = cond
                 if ne > 0:
@@ -207,7 +214,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
         """The joint-limit level (when on) and every marker level, in priority order."""
         C.begin(mdl, t, c)
         if tasks.jl_on != 0:
-            C.joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks)
+            C.joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky,
+                                cho_solve, gram_rhs)
         marker_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec)
 
     @wp.func
@@ -217,7 +225,7 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
         step_dynamics(mdl, v, t, st, w, ltdl_inplace)
         task_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec)
         if use_posture != 0:
-            C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
+            C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh, whiten, whitened_force, dot_sup, sub_sup, proj_off)
         C.finish(mdl, t, w, c, torque, unwhiten, whitened_force)
 
     fast = {"fast_math": True} if fast_math else None
@@ -262,7 +270,7 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
         t = wp.tid()
         active, time, slot, refresh = clock(t, st, g, rec, prm)
         if active != 0:
-            C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh)
+            C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh, whiten, whitened_force, dot_sup, sub_sup, proj_off)
             C.finish(mdl, t, w, c, c.torque[t], unwhiten, whitened_force)
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
