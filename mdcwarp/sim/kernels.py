@@ -17,13 +17,23 @@ import warp as wp
 
 from .._warp import per_scalar
 from ..control import kernels as CK
-from ..control.kernels import error_estimate
+from ..control.kernels import (
+    add_path,
+    begin,
+    error_estimate,
+    finish,
+    joint_limit_level,
+    posture,
+    resolve_level,
+    servo,
+)
 from ..dynamics import kernels as DK
 from ..dynamics.algorithms import dynamics_terms
-from ..dynamics.markers import marker_position
+from ..dynamics.markers import marker_kinematics, marker_position
 from ..types import STATUS_DIVERGED, STATUS_OK, structs
 
-__all__ = ["get", "step_kernels", "SPLIT_KERNELS", "goal_at", "clock", "step_dynamics", "advance", "record"]
+__all__ = ["get", "step_kernels", "SPLIT_KERNELS", "goal_at", "clock", "step_dynamics", "advance", "record", "marker_levels",
+           "task_levels"]
 
 SPLIT_KERNELS = ("split_dynamics_kernel", "split_levels_kernel", "split_finish_kernel", "split_advance_kernel")
 """The step as four kernels per control step, in launch order (see :mod:`mdcwarp.sim.plan`)."""
@@ -140,93 +150,102 @@ def record(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: A
     rec.rank[t, slot] = c.nb[t]
 
 
-def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
-    """Step kernels; ``parent`` (a skeleton's parent tuple) selects tree solves compiled for that
-    skeleton (native straight-line code, see :mod:`mdcwarp.native`), None the generic
-    run-time tree walks; ``fast_math`` compiles them with CUDA fast math (see step_kernels)."""
+@wp.func
+def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: Any, c: Any, tasks: Any, g: Any,
+                  rec: Any, marker_rows: wp.Function, jacobi_tol: Any, dot_sup: wp.Function,
+                  add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function, cho_solve: wp.Function,
+                  gram_rhs: wp.Function):
+    """All marker levels of trial t in priority order (rows of missing markers drop out); the
+    marker rows, loops and solves are the build's (see ``resolve_level``)."""
+    zero = type(time)(0.0)
+    n = mdl.n
+    R = c.Jr.shape[1]
+    Lt = w.L[t]
+    Jr = c.Jr[t]
+    nl = tasks.n_levels[t]
+    for lev in range(nl):
+        s0 = tasks.level_start[t, lev]
+        s1 = tasks.level_start[t, lev + 1]
+        kp = tasks.kp[t, lev]
+        kv = tasks.kv[t, lev]
+        r = int(0)
+        e2 = zero
+        ne = int(0)
+        for s in range(s0, s1):
+            if r + 3 <= R:
+                m = tasks.slot_marker[t, s]
+                x, xd, xdd = marker_kinematics(mdl, v, t, m, w)
+                xg, vg, ag, ok = goal_at(g, d, m, time)
+                if ok:
+                    # rows, whitened, their products with the higher levels' z, zq (into eacc/epos)
+                    # and their squared norms (into rn)
+                    marker_rows(mdl, t, m, x, w, Lt, Jr, r, c.z[t], c.zq[t], c.eacc[t], c.epos[t], c.rn[t])
+                    lo, hi = add_path(mdl, t, c, mdl.marker_link[m])
+                    for k in range(3):
+                        c.rlo[t, r + k] = lo
+                        c.rhi[t, r + k] = hi
+                    acc = servo(x, xd, xg, vg, ag, kp, kv, tasks.vmax)
+                    e = xg - x
+                    e2 += wp.dot(e, e)
+                    ne += 1
+                    for k in range(3):
+                        c.eacc[t, r + k] = acc[k] - xdd[k] - c.eacc[t, r + k]
+                        c.epos[t, r + k] = e[k] - c.epos[t, r + k]
+                    r += 3
+        cond, added = resolve_level(mdl, t, r, c, tasks, int(slot >= 0), jacobi_tol, dot_sup, add2_sup, mgs_rows,
+                                      cholesky, cho_solve, gram_rhs)
+        if slot >= 0 and lev < rec.level_err.shape[2]:
+            rec.cond[t, slot, lev] = cond
+            if ne > 0:
+                rec.level_err[t, slot, lev] = wp.sqrt(e2 / type(time)(ne))
+            else:
+                rec.level_err[t, slot, lev] = type(time)(wp.nan)
+
+
+@wp.func
+def task_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: Any, c: Any, tasks: Any, g: Any,
+                rec: Any, marker_rows: wp.Function, jacobi_tol: Any, dot_sup: wp.Function,
+                add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function, cho_solve: wp.Function,
+                gram_rhs: wp.Function):
+    """The joint-limit level (when on) and every marker level, in priority order (the build's
+    marker rows, loops and solves)."""
+    begin(mdl, t, c)
+    if tasks.jl_on != 0:
+        joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky,
+                          cho_solve, gram_rhs)
+    marker_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows,
+                  cholesky, cho_solve, gram_rhs)
+
+
+def _build(scalar, parent=None, marker_links=(), fast_math=False):
+    """The step kernels of one build: they bind the build's tree solves, loops and small solves
+    (``parent``, a skeleton's parent tuple: native code compiled for it, :mod:`mdcwarp.native`;
+    None: the generic run-time tree walks) and pass them to the module-level functions above;
+    ``fast_math`` compiles them with CUDA fast math (see step_kernels)."""
     D = DK.get(scalar) if parent is None else DK.get_tree(scalar, parent, marker_links)
     C = CK.get(scalar) if parent is None else CK.get(scalar, parent, marker_links)
     S = structs(scalar)
     Goals, State, Record, Params = S.Goals, S.State, S.Record, S.Params
-    vec3 = D.vec3
-    ModelArrays, Work, Tasks, CWork = D.ModelArrays, D.Work, C.Tasks, C.CWork
-    zero = scalar(0.0)
-    nan = scalar(float("nan"))
+    ModelArrays, Work, Tasks, CWork = S.ModelArrays, S.Work, S.Tasks, S.CWork
     # the build's tree solves, loops and small solves (generic or native), passed down to the
     # module-level functions as arguments
-    ltdl_inplace, ltdl_solve, whiten, unwhiten, whitened_force = D.ltdl_inplace, D.ltdl_solve, D.whiten, D.unwhiten, \
-        D.whitened_force
+    ltdl_inplace, ltdl_solve, marker_rows = D.ltdl_inplace, D.ltdl_solve, D.marker_rows
+    whiten, unwhiten, whitened_force = D.whiten, D.unwhiten, D.whitened_force
     L = C.loops
     dot_sup, sub_sup, add2_sup, mgs_rows, proj_off = L.dot_sup, L.sub_sup, L.add2_sup, L.mgs_rows, L.proj_off
     cholesky, cho_solve, gram_rhs = L.cholesky, L.cho_solve, L.gram_rhs
     jacobi_tol = C.jacobi_tol
 
     @wp.func
-    def marker_levels(mdl: ModelArrays, v: int, t: int, d: int, time: scalar, slot: int,
-                      st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record):
-        """All marker levels of trial t in priority order (rows of missing markers drop out)."""
-        n = mdl.n
-        R = c.Jr.shape[1]
-        Lt = w.L[t]
-        Jr = c.Jr[t]
-        nl = tasks.n_levels[t]
-        for lev in range(nl):
-            s0 = tasks.level_start[t, lev]
-            s1 = tasks.level_start[t, lev + 1]
-            kp = tasks.kp[t, lev]
-            kv = tasks.kv[t, lev]
-            r = int(0)
-            e2 = zero
-            ne = int(0)
-            for s in range(s0, s1):
-                if r + 3 <= R:
-                    m = tasks.slot_marker[t, s]
-                    x, xd, xdd = D.marker_kinematics(mdl, v, t, m, w)
-                    xg, vg, ag, ok = goal_at(g, d, m, time)
-                    if ok:
-                        # rows, whitened, their products with the higher levels' z, zq (into eacc/epos)
-                        # and their squared norms (into rn)
-                        D.marker_rows(mdl, t, m, x, w, Lt, Jr, r, c.z[t], c.zq[t], c.eacc[t], c.epos[t], c.rn[t])
-                        lo, hi = C.add_path(mdl, t, c, mdl.marker_link[m])
-                        for k in range(3):
-                            c.rlo[t, r + k] = lo
-                            c.rhi[t, r + k] = hi
-                        acc = C.servo(x, xd, xg, vg, ag, kp, kv, tasks.vmax)
-                        e = xg - x
-                        e2 += wp.dot(e, e)
-                        ne += 1
-                        for k in range(3):
-                            c.eacc[t, r + k] = acc[k] - xdd[k] - c.eacc[t, r + k]
-                            c.epos[t, r + k] = e[k] - c.epos[t, r + k]
-                        r += 3
-            cond, added = C.resolve_level(mdl, t, r, c, tasks, int(slot >= 0), jacobi_tol, dot_sup, add2_sup, mgs_rows,
-                                          cholesky, cho_solve, gram_rhs)
-            if slot >= 0 and lev < rec.level_err.shape[2]:
-                rec.cond[t, slot, lev] = cond
-                if ne > 0:
-                    rec.level_err[t, slot, lev] = wp.sqrt(e2 / scalar(ne))
-                else:
-                    rec.level_err[t, slot, lev] = nan
-
-    @wp.func
-    def task_levels(mdl: ModelArrays, v: int, t: int, d: int, time: scalar, slot: int, st: State, w: Work,
-                    c: CWork, tasks: Tasks, g: Goals, rec: Record):
-        """The joint-limit level (when on) and every marker level, in priority order."""
-        C.begin(mdl, t, c)
-        if tasks.jl_on != 0:
-            C.joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky,
-                                cho_solve, gram_rhs)
-        marker_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec)
-
-    @wp.func
     def control(mdl: ModelArrays, v: int, t: int, d: int, time: scalar, slot: int, use_posture: int, refresh: int,
                 st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record, torque: wp.array(dtype=scalar)):
         """Dynamics terms, every level, posture: commanded qdd (c.qdd) and ``torque``."""
         step_dynamics(mdl, v, t, st, w, ltdl_inplace)
-        task_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec)
+        task_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, marker_rows, jacobi_tol, dot_sup, add2_sup,
+                    mgs_rows, cholesky, cho_solve, gram_rhs)
         if use_posture != 0:
-            C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh, whiten, whitened_force, dot_sup, sub_sup, proj_off)
-        C.finish(mdl, t, w, c, torque, unwhiten, whitened_force)
+            posture(mdl, t, st.q, st.qd, w, c, tasks, refresh, whiten, whitened_force, dot_sup, sub_sup, proj_off)
+        finish(mdl, t, w, c, torque, unwhiten, whitened_force)
 
     fast = {"fast_math": True} if fast_math else None
 
@@ -262,7 +281,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
         t = wp.tid()
         active, time, slot, refresh = clock(t, st, g, rec, prm)
         if active != 0:
-            task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec)
+            task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, marker_rows,
+                        jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_finish_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
@@ -270,8 +290,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
         t = wp.tid()
         active, time, slot, refresh = clock(t, st, g, rec, prm)
         if active != 0:
-            C.posture(mdl, t, st.q, st.qd, w, c, tasks, refresh, whiten, whitened_force, dot_sup, sub_sup, proj_off)
-            C.finish(mdl, t, w, c, c.torque[t], unwhiten, whitened_force)
+            posture(mdl, t, st.q, st.qd, w, c, tasks, refresh, whiten, whitened_force, dot_sup, sub_sup, proj_off)
+            finish(mdl, t, w, c, c.torque[t], unwhiten, whitened_force)
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_advance_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
@@ -299,7 +319,7 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):  # noqa: C901
     return SimpleNamespace(step_kernel=step_kernel, split_dynamics_kernel=split_dynamics_kernel,
                            split_levels_kernel=split_levels_kernel, split_finish_kernel=split_finish_kernel,
                            split_advance_kernel=split_advance_kernel, controller_kernel=controller_kernel,
-                           marker_levels=marker_levels, task_levels=task_levels, control=control)
+                           control=control)
 
 
 get = per_scalar(_build)
