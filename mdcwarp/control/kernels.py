@@ -33,6 +33,12 @@ coordinate (rank = support size, e.g. a trunk level that determines root and lum
 coordinates are *saturated*: projecting a lower row off that part of the basis is zeroing the
 row there, so the lower levels skip the dot products (with 41 markers every level saturates and
 the hierarchy decouples into its branches).
+
+Builds. Every function here is generic over the scalar type. The tree solves (``dynamics``) and
+the support loops and small solves (``control.linalg``) exist as generic code and as native code
+compiled for one skeleton (:mod:`mdcwarp.native`); the functions that call them take them as
+``wp.Function`` arguments (Warp specialises a function per target at code generation), so one
+definition serves both builds. ``get(scalar, parent)`` names a build's loops.
 """
 
 # no `from __future__ import annotations`: Warp reads the annotations as types

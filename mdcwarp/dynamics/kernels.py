@@ -6,8 +6,9 @@ RNEA, CRBA, the step's fused pass), :mod:`.factor` (LTDL factor, solve, whitenin
 :mod:`.markers`; each is generic over the scalar type. The kernels here are overloaded for
 ``wp.float32`` and ``wp.float64``. ``get(scalar)`` returns every function and kernel with the
 structs of that type; ``get_tree(scalar, parent, marker_links)`` the same with the tree solves replaced
-by native code compiled for one skeleton (:mod:`mdcwarp.native`): the controller and the step
-reach the tree solves through that namespace, which is how a native build swaps them in.
+by native code compiled for one skeleton (:mod:`mdcwarp.native`): the step's kernel assembly
+takes the tree solves of its build from that namespace and passes them to the controller and
+step functions as ``wp.Function`` arguments.
 """
 
 # no `from __future__ import annotations`: Warp reads the annotations as types

@@ -4,6 +4,10 @@ One thread per trial runs ``nsteps`` control steps back to back (trials never in
 synchronisation is needed between steps), which removes launch overhead on the CPU and keeps
 all intermediate values in the trial's own scratch on a GPU.
 
+The functions are module-level and generic; ``get(scalar, parent, marker_links, fast_math)``
+assembles the kernels of one build, binding its tree solves, loops and small solves (generic, or
+native code compiled for the skeleton) and passing them down as ``wp.Function`` arguments.
+
 Time: step k of a trial is at time = (k - settle_steps) * dt [s]; during the settle phase
 (time < 0) the goals hold the first frame with zero velocity and acceleration. Frame f of the
 capture is recorded at the start of step settle_steps + f * spf (spf steps per capture period).
