@@ -58,19 +58,24 @@ def alloc_controller_work(S, T: int, R: int, n: int, joint_posture: bool, device
         setattr(cw, name, alloc((T, R, R), s, device, pad=pad))
     for name in ("rn", "eacc", "epos", "ya", "yp"):
         setattr(cw, name, alloc((T, R), s, device, pad=pad))
-    for name in ("z", "zq", "qdd", "dq", "torque", "post_acc", "post_acc_w"):
+    for name in ("z", "zq", "qdd", "dq", "post_acc", "post_acc_w"):
         setattr(cw, name, alloc((T, n), s, device, pad=pad))
     cw.Bw = alloc((T, max(R, n), n), s, device, pad=pad)
     cw.nb = wp.zeros(T, dtype=wp.int32, device=device)
     cw.Vq = alloc((T, n, n) if joint_posture else (T, 1, 1), s, device, pad=pad)
     cw.nv = wp.full(T, -1, dtype=wp.int32, device=device)
-    for name in ("sup", "insup", "ulo", "uhi"):
-        setattr(cw, name, alloc((T, n), wp.int32, device, pad=pad))
+    cw.sup = alloc((T, n), wp.int32, device, pad=pad)
+    cw.insup = alloc((T, n), wp.int32, device, pad=pad)
     cw.rlo = alloc((T, R), wp.int32, device, pad=pad)
     cw.rhi = alloc((T, R), wp.int32, device, pad=pad)
+    cw.ulo = alloc((T, n), wp.int32, device, pad=pad)
+    cw.uhi = alloc((T, n), wp.int32, device, pad=pad)
     cw.nsup = wp.zeros(T, dtype=wp.int32, device=device)
     cw.nsat = wp.zeros(T, dtype=wp.int32, device=device)
     cw.dx2 = alloc((T,), s, device, pad=pad)
+    # last, so that every other array keeps the place it had before the torque got its own: on a
+    # GPU the 41-marker step's speed depends on where the allocator puts the scratch rows
+    cw.torque = alloc((T, n), s, device, pad=pad)
     return cw
 
 
