@@ -127,10 +127,6 @@ def dmc_stages(device, T, levels, name, repeats, frames, data, block_dim=256, ke
                  repeats=repeats, block_dim=block_dim) for k in SPLIT_KERNELS]
 
 
-def dynamics_chain(device, T, markers, repeats, steps=20):
-    return dynamics_chain_bench(device, T, markers, "float32", repeats, steps)
-
-
 def mujoco_warp_anchor(device, T, repeats, steps=20):
     import mujoco
     import mujoco_warp as mjw
@@ -230,7 +226,7 @@ def main(argv=None):
             except Exception as e:  # report, keep going: the anchor is optional
                 emit(dict(bench="mjw", device=dev, trials=T, error=repr(e)))
         if only is None or "chain" in only:
-            emit(dynamics_chain(dev, T, list(PAPER_MARKERS), a.repeats))
+            emit(dynamics_chain_bench(dev, T, list(PAPER_MARKERS), "float32", a.repeats, 20))
         for name, levels in (("paper", [list(x) for x in PAPER_LEVELS]), ("full41", FULL41)):
             if only is None or name in only:
                 for tc, fm in ((tc, fm == "on") for tc in a.kernel_code for fm in a.fast_math):

@@ -38,7 +38,7 @@ Builds. Every function here is generic over the scalar type. The tree solves (``
 the support loops and small solves (``control.linalg``) exist as generic code and as native code
 compiled for one skeleton (:mod:`mdcwarp.native`); the functions that call them take them as
 ``wp.Function`` arguments (Warp specialises a function per target at code generation), so one
-definition serves both builds. ``get(scalar, parent)`` names a build's loops.
+definition serves both builds. ``get(scalar, native_loops)`` names a build's loops.
 """
 
 # no `from __future__ import annotations`: Warp reads the annotations as types
@@ -401,13 +401,13 @@ JACOBI_TOL = {wp.float32: 1e-13, wp.float64: 1e-28}
 squares against the diagonal's)."""
 
 
-def _build(scalar, parent=None, marker_links=()):
+def _build(scalar, native_loops: bool = False):
     """The controller for ``scalar``: every module-level function, the loops and solves of the
-    build (``parent`` given, a skeleton's parent tuple: the native ones of :mod:`mdcwarp.native`,
-    which do not depend on the skeleton; None: the generic ones of :mod:`.linalg`), the Jacobi
-    tolerance and the structs, as one namespace."""
+    build (``native_loops``: the native ones of :mod:`mdcwarp.native`, which do not depend on the
+    skeleton; else the generic ones of :mod:`.linalg`), the Jacobi tolerance and the structs, as
+    one namespace."""
     S = structs(scalar)
-    loops = GENERIC_LOOPS if parent is None else native.loop_funcs(scalar)  # native: unrolled by four
+    loops = native.loop_funcs(scalar) if native_loops else GENERIC_LOOPS  # native: unrolled by four
     return SimpleNamespace(**{f.key: f for f in FUNCTIONS}, Tasks=S.Tasks, CWork=S.CWork,
                            jacobi_tol=scalar(JACOBI_TOL[scalar]), loops=loops)
 

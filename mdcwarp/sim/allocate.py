@@ -11,6 +11,7 @@ from collections.abc import Sequence
 import numpy as np
 import warp as wp
 
+from .._warp import np_dtype
 from ..control.tasks import ControllerSettings
 from ..data.trajectory import spline_goals
 from ..dynamics.batch import alloc
@@ -29,7 +30,7 @@ RECORD_FIELDS = (("q", "q"), ("qd", "qd"), ("torque", "torque"), ("dq", "dq"), (
 def upload_tasks(S, packed: dict, model: Model, ctrl: ControllerSettings, nominal: str, device: str):
     """``Tasks`` from ``control.tasks.pack_tasks`` output; the nominal posture is set by
     ``Reconstruction.reset``. ``nominal`` 'zero' leaves the floating root only damped."""
-    s, nd = S.scalar, np.float64 if S.scalar == wp.float64 else np.float32
+    s, nd = S.scalar, np_dtype(S.scalar)
     n = model.n
     tk = S.Tasks()
     tk.slot_marker = wp.array(packed["slot_marker"], dtype=wp.int32, device=device)
@@ -83,7 +84,7 @@ def upload_goals(S, data: Sequence, data_id: np.ndarray, marker_names: list, cut
                  device: str):
     """``Goals``: every data item splined onto the model's marker list. Returns (goals, valid
     (D, F, M) bool, first-frame goal positions (D, M, 3) [m])."""
-    nd = np.float64 if S.scalar == wp.float64 else np.float32
+    nd = np_dtype(S.scalar)
     F = max(d.nframes for d in data)
     M = len(marker_names)
     coef = np.zeros((len(data), F - 1, M, 4, 3), nd)

@@ -227,7 +227,7 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
     None: the generic run-time tree walks) and pass them to the module-level functions above;
     ``fast_math`` compiles them with CUDA fast math (see step_kernels)."""
     D = DK.get(scalar) if parent is None else DK.get_tree(scalar, parent, marker_links)
-    C = CK.get(scalar) if parent is None else CK.get(scalar, parent, marker_links)
+    C = CK.get(scalar, parent is not None)
     S = structs(scalar)
     Goals, State, Record, Params = S.Goals, S.State, S.Record, S.Params
     ModelArrays, Work, Tasks, CWork = S.ModelArrays, S.Work, S.Tasks, S.CWork

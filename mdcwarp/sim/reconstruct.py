@@ -238,19 +238,17 @@ class Reconstruction:
     def advance(self, nsteps: int) -> None:
         """``nsteps`` control steps the way :meth:`run` takes them (recording included): one fused
         launch, or four kernels per step, on a GPU replayed from a CUDA graph of one capture frame."""
-        if not self.plan.split:
+        if not self.plan.split:  # the fused kernel: one launch
             self.step(nsteps)
             return
-        reps, rest = divmod(int(nsteps), self.spf)
-        if reps and self.device != "cpu":
+        reps, rest = divmod(int(nsteps), self.spf)  # split kernels run on a GPU only (the launch plan)
+        if reps:
             if self._frame_graph is None:
                 with wp.ScopedCapture(device=self.device) as cap:
                     self.step(self.spf)
                 self._frame_graph = cap.graph
             for _ in range(reps):
                 wp.capture_launch(self._frame_graph)
-        elif reps:
-            self.step(reps * self.spf)
         if rest:
             self.step(rest)
 
