@@ -26,26 +26,30 @@ def frame_metrics(marker_tracked: np.ndarray, marker_goal: np.ndarray, dq: np.nd
 
 
 def trials_q_true(data: Sequence, trials: Sequence, model, F: int) -> np.ndarray | None:
-    """(T, F, n) ground-truth joint coordinates of each trial's data item (NaN where the item has
-    none or other DoF names), or None when no item carries any. ``trials[t].data`` indexes
+    """(T, F, nq) ground-truth position state of each trial's data item (NaN where the item has
+    none or other coordinate names), or None when no item carries any. ``trials[t].data`` indexes
     ``data`` (MarkerData items); ``model`` is the reconstruction's Model."""
     if not any(d.q_true is not None for d in data):
         return None
-    q_true = np.full((len(trials), F, model.n), np.nan)
+    q_true = np.full((len(trials), F, model.nq), np.nan)
     for t, tr in enumerate(trials):
         d = data[tr.data]
-        if d.q_true is not None and d.dof_names == model.dof_names:
+        if d.q_true is not None and d.q_names == model.q_names:
             q_true[t, : d.nframes] = d.q_true
     return q_true
 
 
 @dataclass
 class Result:
-    """Recorded reconstruction, trial axis first (T trials, F frames, n DoFs, M markers, L levels).
+    """Recorded reconstruction, trial axis first (T trials, F frames, nq position coordinates, n
+    DoFs, nc anatomical coordinates, M markers, L levels).
 
-    q, qd, torque, dq: (T, F, n) [rad | m, rad/s | m/s, N m | N, rad | m]; marker_tracked,
+    q: (T, F, nq) [m | 1] position state (``q_names``; ball joints as quaternions w, x, y, z);
+    angles: (T, F, nc) [rad | m] anatomical coordinates (``coord_names``) of q; angles_true: the
+    same of q_true (or None);
+    qd, torque, dq: (T, F, n) [rad/s | m/s, N m | N, rad | m] over the DoFs (``dof_names``); marker_tracked,
     marker_goal: (T, F, M, 3) [m]; marker_error: (T, F, M) [m]; level_error, level_cond: (T, F, L);
-    dq_bound, dq_max, dq_min: (T, F); rank: (T, F); status: (T,) strings; q_true: (T, F, n) or None;
+    dq_bound, dq_max, dq_min: (T, F); rank: (T, F); status: (T,) strings; q_true: (T, F, nq) or None;
     controlled: (T, M) level of each marker (0 = not controlled, 1 = highest).
     """
 
@@ -70,6 +74,10 @@ class Result:
     trials: list
     q_true: np.ndarray | None = None
     info: dict = field(default_factory=dict)
+    q_names: list = field(default_factory=list)
+    coord_names: list = field(default_factory=list)
+    angles: np.ndarray | None = None
+    angles_true: np.ndarray | None = None
 
     def rms_error(self, t0: float = 0.5, markers=None) -> np.ndarray:
         """(T, M) RMS marker error [m] over frames with time >= t0 (NaN-aware)."""

@@ -16,16 +16,20 @@ from types import SimpleNamespace
 import warp as wp
 
 from ._warp import per_scalar
+from .model.skeleton import BALL as _BALL
 from .model.skeleton import HINGE as _HINGE
 from .model.skeleton import SLIDE as _SLIDE
 
-__all__ = ["structs", "HINGE", "SLIDE", "STATUS_OK", "STATUS_DIVERGED", "STATUS_NAMES", "POSTURE_MASS",
+__all__ = ["structs", "HINGE", "SLIDE", "BALL", "STATUS_OK", "STATUS_DIVERGED", "STATUS_NAMES", "POSTURE_MASS",
            "POSTURE_JOINT", "POSTURE_METRICS", "KERNEL_CODES"]
 
 HINGE = wp.constant(_HINGE)
 """Joint type: rotation about the link's axis [rad] (``Model.dof_type``)."""
 SLIDE = wp.constant(_SLIDE)
 """Joint type: translation along the link's axis [m]."""
+BALL = wp.constant(_BALL)
+"""Joint type: one of the three DoFs of a ball joint, angular velocity [rad/s] about a segment-frame
+axis; the joint's orientation is a unit quaternion (w, x, y, z) in q at ``ModelArrays.qadr``."""
 
 STATUS_OK = wp.constant(0)
 """Trial status: running or finished normally."""
@@ -53,7 +57,11 @@ def _structs(scalar):
         """Model on the device. n links, M markers, V variants (one per distinct scaling)."""
 
         parent: wp.array(dtype=wp.int32)  # (n,) parent link, -1 = world
-        jtype: wp.array(dtype=wp.int32)  # (n,) HINGE / SLIDE of each link's joint
+        jtype: wp.array(dtype=wp.int32)  # (n,) HINGE / SLIDE / BALL of each link's DoF
+        qadr: wp.array(dtype=wp.int32)  # (n,) index in q of the DoF's coordinate (BALL: the quaternion's w)
+        jparent: wp.array(dtype=wp.int32)  # (n,) link whose velocity turns the DoF's axis (velocity
+        # product): the parent, except for the 2nd and 3rd DoFs of a ball (the ball's parent)
+        jsub: wp.array(dtype=wp.int32)  # (n,) place of the DoF in its ball (0, 1, 2; 0 elsewhere)
         axis: wp.array(dtype=vec3)  # (n,) joint axis in the link frame
         pos0: wp.array2d(dtype=vec3)  # (V, n) [m] link origin in the parent frame at q = 0
         mass: wp.array2d(dtype=scalar)  # (V, n) [kg]
@@ -68,7 +76,8 @@ def _structs(scalar):
         body: wp.array(dtype=wp.int32)  # (n,) 1 where the link has mass (any variant) or is such a
         # parent: its own spatial force and inertia are stored; 0: massless, they are zero
         gravity: vec3  # [m/s^2], e.g. (0, 0, -9.81)
-        n: int  # DoFs (= links: one DoF per link)
+        n: int  # DoFs (= links: one DoF per link), the length of the velocity state
+        nq: int  # length of the position state (each ball joint holds 4 numbers for its 3 DoFs)
         nmarkers: int  # M
 
     @wp.struct
@@ -107,7 +116,7 @@ def _structs(scalar):
         post_kp: wp.array(dtype=scalar)  # (T,) [1/s^2] posture stiffness (mass-weighted)
         post_kv: wp.array(dtype=scalar)  # (T,) [1/s] posture damping
         post_mask: wp.array(dtype=scalar)  # (n,) 1: pulled to the nominal posture, 0: only damped
-        q_nominal: wp.array2d(dtype=scalar)  # (T or 1, n) nominal posture
+        q_nominal: wp.array2d(dtype=scalar)  # (T or 1, nq) nominal posture
         vmax: scalar  # [m/s] saturation of the position-error velocity (Kp/Kv) e
         sr_eps: scalar  # [1] rank cut-off, relative to the level's largest raw Lambda^-1 diagonal
         sr_damp: scalar  # [1] damping of the task-space inverse, relative to the same diagonal
@@ -170,8 +179,8 @@ def _structs(scalar):
     class State:
         """Simulated state of every trial."""
 
-        q: wp.array2d(dtype=scalar)  # (T, n) [rad | m] joint coordinates
-        qd: wp.array2d(dtype=scalar)  # (T, n) [rad/s | m/s] joint velocities
+        q: wp.array2d(dtype=scalar)  # (T, nq) [rad | m | 1] position state (quaternions w, x, y, z)
+        qd: wp.array2d(dtype=scalar)  # (T, n) [rad/s | m/s] velocity state (ball: segment-frame angular velocity)
         step: wp.array(dtype=wp.int32)  # (T,) control steps taken (settle phase included)
         status: wp.array(dtype=wp.int32)  # (T,) STATUS_OK / STATUS_DIVERGED
         model_id: wp.array(dtype=wp.int32)  # (T,) model variant of each trial
@@ -180,7 +189,7 @@ def _structs(scalar):
     class Record:
         """Ring of C recorded frames (slot = frame % C), trial first."""
 
-        q: wp.array3d(dtype=scalar)  # (T, C, n) [rad | m]
+        q: wp.array3d(dtype=scalar)  # (T, C, nq) [rad | m | 1]
         qd: wp.array3d(dtype=scalar)  # (T, C, n) [rad/s | m/s]
         torque: wp.array3d(dtype=scalar)  # (T, C, n) [N m | N]
         dq: wp.array3d(dtype=scalar)  # (T, C, n) [rad | m] joint-error estimate Jbar_x Dx_x
@@ -209,7 +218,7 @@ def _structs(scalar):
         H: wp.array3d(dtype=scalar)  # (T, n, n) normal matrix
         Lc: wp.array3d(dtype=scalar)  # (T, n, n) its Cholesky factor
         g: wp.array2d(dtype=scalar)  # (T, n) gradient / step
-        qprev: wp.array2d(dtype=scalar)  # (T, n) [rad | m] solution of the previous frame
+        qprev: wp.array2d(dtype=scalar)  # (T, nq) [rad | m | 1] solution of the previous frame
         qd0: wp.array2d(dtype=scalar)  # (T, n) zero velocities for the kinematics
 
     return SimpleNamespace(scalar=scalar, vec3=vec3, mat33=mat33, ModelArrays=ModelArrays, Work=Work, Tasks=Tasks,

@@ -44,3 +44,8 @@ def shared_data():
     if not DATA.is_dir():
         pytest.skip(f"real data folder {DATA} is absent (set MDCWARP_SHARED_DATA)")
     return DATA
+
+
+def random_q(model, T, rng, scale=1.0):
+    """(T, nq) position states from uniform anatomical coordinates in [-scale, scale] [rad | m]."""
+    return model.q_from_coordinates(rng.uniform(-scale, scale, (T, len(model.coord_names))))

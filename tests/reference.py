@@ -33,11 +33,13 @@ def prioritized_qdd(A, levels, qdd_posture=None, rcond=1e-10, metric="mass"):
 
 
 def onto_markers(dyn, q, markers, x_target, iterations=10, rcond=1e-8):
-    """(K, n) configurations closest to q (K, n) in the A(q)-metric whose markers sit at x_target (K, m, 3).
+    """(K, nq) configurations closest to q (K, nq) in the A(q)-metric whose markers sit at x_target (K, m, 3).
 
-    Gauss-Newton with the dynamically consistent inverse, q <- q + Jbar (x_target - x(q)); its
-    first step is the linearisation Jbar_x Dx_x that the joint-error estimate records.
+    Gauss-Newton with the dynamically consistent inverse, q <- q ⊕ Jbar (x_target - x(q)) (the
+    step in velocity coordinates, applied on the manifold); its first step is the linearisation
+    Jbar_x Dx_x that the joint-error estimate records.
     """
+    model = dyn.models[0]
     q = np.array(q, float)
     xt = np.asarray(x_target).reshape(len(q), -1)
     for _ in range(iterations):
@@ -46,5 +48,5 @@ def onto_markers(dyn, q, markers, x_target, iterations=10, rcond=1e-8):
         x = dyn.marker_positions(q, markers).reshape(len(q), -1)
         for k in range(len(q)):
             AiJt = np.linalg.solve(A[k], J[k].T)
-            q[k] = q[k] + AiJt @ np.linalg.pinv(J[k] @ AiJt, rcond=rcond, hermitian=True) @ (xt[k] - x[k])
+            q[k] = model.integrate(q[k], AiJt @ np.linalg.pinv(J[k] @ AiJt, rcond=rcond, hermitian=True) @ (xt[k] - x[k]))
     return q

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import ROOT, step_devices
+from conftest import ROOT, random_q, step_devices
 from mdcwarp.control import ControllerSettings, TaskSpec
 from mdcwarp.data import MarkerData
 from mdcwarp.dynamics import Dynamics
@@ -21,7 +21,7 @@ def setup():
     model = build_human()
     data = tai_chi(duration=1.0)
     rng = np.random.default_rng(5)
-    q = rng.uniform(-0.4, 0.4, (1, model.n))
+    q = random_q(model, 1, rng, 0.4)
     qd = rng.uniform(-1.0, 1.0, (1, model.n))
     return model, data, q, qd
 
@@ -134,12 +134,13 @@ def test_joint_limit_task_pushes_back(setup):
     model, data, q, qd = setup
     i = model.dof_names.index("elbow_flexion_l")
     q2 = q.copy()
-    q2[0, i] = model.q_upper[i] + 0.1  # beyond the limit
+    q2[0, model.dof_qadr[i]] = model.q_upper[i] + 0.1  # beyond the limit
     on, _ = _evaluate(model, data, [[L2]], q2, qd, joint_limits=True, jl_kp=100.0, jl_kv=10.0, jl_margin=0.02)
     lo, hi = model.q_lower + 0.02, model.q_upper - 0.02
-    active = np.flatnonzero((q2[0] < lo) | (q2[0] > hi))
+    qv = q2[0, model.dof_qadr]  # each hinge's angle (ball DoFs have no interval: infinite limits)
+    active = np.flatnonzero(((qv < lo) | (qv > hi)) & (model.dof_type != 2))
     assert i in active
-    expect = 100.0 * (np.clip(q2[0], lo, hi) - q2[0]) - 10.0 * qd[0]
+    expect = 100.0 * (np.clip(qv, lo, hi) - qv) - 10.0 * qd[0]
     assert np.abs(on[0, active] - expect[active]).max() < 1e-8 * np.abs(expect[active]).max()
     assert on[0, i] < -5.0  # back inside
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import warp as wp
 
+from conftest import random_q
 from mdcwarp.dynamics import TRIAL_PAD, Dynamics, alloc
 from mdcwarp.model import build_human
 
@@ -15,7 +16,7 @@ def dyn64():
 
 
 def test_mass_matrix_spd_and_equals_rnea_with_unit_accelerations(dyn64, rng):
-    q = rng.uniform(-1, 1, (dyn64.T, dyn64.n))
+    q = random_q(dyn64.models[0], dyn64.T, rng)
     A = dyn64.crba(q)
     assert np.abs(A - np.transpose(A, (0, 2, 1))).max() < 1e-12
     assert np.all(np.linalg.eigvalsh(A) > 0)
@@ -23,12 +24,12 @@ def test_mass_matrix_spd_and_equals_rnea_with_unit_accelerations(dyn64, rng):
     for j in (0, 5, 12, 30, dyn64.n - 1):
         e = np.zeros((dyn64.T, dyn64.n))
         e[:, j] = 1.0
-        col = dyn64.rnea(q, np.zeros_like(q), e, gravity=False)
+        col = dyn64.rnea(q, np.zeros_like(e), e, gravity=False)
         assert np.abs(col - A[:, :, j]).max() < 1e-10
 
 
 def test_inverse_dynamics_is_A_qdd_plus_bias_and_forward_inverts_it(dyn64, rng):
-    q = rng.uniform(-1, 1, (dyn64.T, dyn64.n))
+    q = random_q(dyn64.models[0], dyn64.T, rng)
     qd = rng.uniform(-2, 2, (dyn64.T, dyn64.n))
     qdd = rng.uniform(-5, 5, (dyn64.T, dyn64.n))
     tau = dyn64.rnea(q, qd, qdd)
@@ -41,7 +42,7 @@ def test_inverse_dynamics_is_A_qdd_plus_bias_and_forward_inverts_it(dyn64, rng):
 
 def test_fused_terms_equal_crba_and_rnea(dyn64, rng):
     """The step's two-sweep pass (FK + bias + composite inertias + A) against the separate algorithms."""
-    q = rng.uniform(-1, 1, (dyn64.T, dyn64.n))
+    q = random_q(dyn64.models[0], dyn64.T, rng)
     qd = rng.uniform(-2, 2, (dyn64.T, dyn64.n))
     A, b = dyn64.terms(q, qd)
     A0 = dyn64.crba(q)
@@ -59,9 +60,9 @@ def _energy_drift(dt):
     model = build_human()
     dyn = Dynamics(model, trials=4, dtype="float64", device="cpu")
     rng = np.random.default_rng(0)
-    q = rng.uniform(-0.5, 0.5, (4, model.n))
+    q = random_q(model, 4, rng, 0.5)
     qd = rng.uniform(-VSCALE, VSCALE, (4, model.n))
-    tau = np.zeros_like(q)
+    tau = np.zeros_like(qd)
 
     def energy(q, qd):
         A = dyn.crba(q)
@@ -104,3 +105,16 @@ def _fill_index(a: wp.array3d(dtype=wp.float32)):
     for i in range(a.shape[1]):
         for j in range(a.shape[2]):
             a[t, i, j] = float(t * 100 + i * 10 + j)
+
+
+def test_mass_matrix_well_conditioned_along_range_of_motion():
+    """Along the range-of-motion sequence (T-pose, arms overhead, lying prone: where the
+    three-hinge shoulders and the yaw-pitch-roll root had cond(A) of 1e9 and a zero eigenvalue)
+    the mass matrix stays below 1e6 on every frame (benchmarks/rom_conditioning.py: 1.4e5)."""
+    from mdcwarp.fit import range_of_motion_q
+
+    model = build_human()
+    t = np.arange(0.0, 26.0, 0.2)
+    A = Dynamics(model, trials=len(t), dtype="float64", device="cpu").crba(range_of_motion_q(model, t, 26.0))
+    cond = np.linalg.cond(A)
+    assert cond.max() < 1e6, cond.max()

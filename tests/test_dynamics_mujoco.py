@@ -37,6 +37,28 @@ def _mujoco_reference(model, q, qd):
     return {k: np.array(v) for k, v in out.items() if v}
 
 
+def special_poses(model, T, rng):
+    """T position states: the singular poses of the old three-hinge joints first (T-pose with
+    90 deg shoulder abduction, both arms overhead at 170 deg, 90 deg abduction with rotation, hips
+    flexed 90 deg, the root pitched 90 deg, lying forward), then random anatomical coordinates."""
+    nc = len(model.coord_names)
+    c = rng.uniform(-0.8, 0.8, (T, nc))
+    idx = {n: i for i, n in enumerate(model.coord_names)}
+    poses = [
+        {"shoulder_abduction_r": 90, "shoulder_abduction_l": 90, "shoulder_flexion_r": 0, "shoulder_flexion_l": 0},
+        {"shoulder_flexion_r": 170, "shoulder_flexion_l": 170, "shoulder_abduction_r": 0, "shoulder_abduction_l": 0},
+        {"shoulder_abduction_r": 90, "shoulder_rotation_r": 60, "shoulder_abduction_l": 90, "shoulder_rotation_l": -45},
+        {"hip_abduction_r": 90, "hip_flexion_l": 90, "lumbar_bending": 90, "neck_bending": 90},
+        {"pelvis_pitch": 90, "pelvis_yaw": 30},
+        {"pelvis_pitch": -90, "shoulder_flexion_r": 180, "shoulder_abduction_l": 90},
+    ]
+    for k, pose in enumerate(poses[:T]):
+        for name, deg in pose.items():
+            if name in idx:
+                c[k, idx[name]] = np.deg2rad(deg)
+    return model.q_from_coordinates(c)
+
+
 def _rel(a, b):
     return np.abs(a - b).max() / max(np.abs(b).max(), 1e-12)
 
@@ -49,7 +71,7 @@ def test_against_mujoco(root, dtype, device):
     models = [build_human(root=root, **s) for s in SCALINGS]
     T = 24  # >= 20 random states over three scalings
     model_id = np.arange(T) % len(models)
-    q = rng.uniform(-0.8, 0.8, (T, models[0].n))
+    q = special_poses(models[0], T, rng)
     qd = rng.uniform(-2.0, 2.0, (T, models[0].n))
     dyn = Dynamics(models, trials=T, model_id=model_id, dtype=dtype, device=device)
     body = dyn.segment_positions(q)
@@ -73,18 +95,20 @@ def test_jdot_qdot_by_finite_differences():
     """Jdot qd (marker bias acceleration) against central differences of J along qd (float64)."""
     model = build_human()
     rng = np.random.default_rng(3)
-    q = rng.uniform(-0.6, 0.6, model.n)
+    q = special_poses(model, 2, rng)[1]
     qd = rng.uniform(-1.5, 1.5, model.n)
     h = 1e-6
     dyn = Dynamics(model, trials=3, dtype="float64", device="cpu")
-    _, _, xdd, J = dyn.marker_jacobians(np.stack([q, q + h * qd, q - h * qd]), np.stack([qd] * 3))
+    qs = np.stack([q, model.integrate(q, qd, h), model.integrate(q, qd, -h)])  # along qd on the manifold
+    _, _, xdd, J = dyn.marker_jacobians(qs, np.stack([qd] * 3))
     jdot_qd = (J[1] - J[2]) @ qd / (2 * h)
     assert np.abs(jdot_qd - xdd[0].ravel()).max() < 1e-7 * max(1.0, np.abs(xdd[0]).max())
 
 
 def test_nan_state_is_rejected():
-    dyn = Dynamics(build_human(), trials=2, dtype="float32", device="cpu")
-    q = np.zeros((2, dyn.n))
+    model = build_human()
+    dyn = Dynamics(model, trials=2, dtype="float32", device="cpu")
+    q = np.tile(model.neutral_q(), (2, 1))
     q[1, 7] = np.nan
     with pytest.raises(ValueError, match=r"q contains NaN.*\(1, 7\)"):
         dyn.crba(q)
@@ -93,4 +117,4 @@ def test_nan_state_is_rejected():
 def test_unknown_marker_in_jacobian_request():
     dyn = Dynamics(build_human(), trials=1, dtype="float32", device="cpu")
     with pytest.raises(ValueError, match="XWRA"):
-        dyn.marker_jacobians(np.zeros((1, dyn.n)), markers=["LWRA", "XWRA"])
+        dyn.marker_jacobians(build_human().neutral_q()[None], markers=["LWRA", "XWRA"])

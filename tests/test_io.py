@@ -26,10 +26,11 @@ def test_h5py_schema(result, tmp_path):
     with h5py.File(p, "r") as f:
         assert f.attrs["schema_version"] == SCHEMA_VERSION and f.attrs["complete"]
         assert "gains" in f.attrs["config_yaml"] and "version_warp-lang" in f.attrs
-        T, F, n = result.q.shape
-        assert f["q"].shape == (T, F, n) and f["q"].attrs["units"] == "rad | m"
+        T, F, nq = result.q.shape
+        assert f["q"].shape == (T, F, nq) and f["q"].attrs["units"] == "rad | m | 1"
+        assert f["qd"].shape == (T, F, len(result.dof_names)) and f["angles"].shape == (T, F, len(result.coord_names))
         assert f["marker_goal"].shape == (T, F, len(result.marker_names), 3)
-        for name in ("marker_tracked", "marker_error", "dq_bound", "dq_max", "dq_min", "torque", "q_true"):
+        for name in ("marker_tracked", "marker_error", "dq_bound", "dq_max", "dq_min", "torque", "q_true", "angles_true"):
             assert name in f
         assert [s.decode() for s in f["status"][()]] == ["ok", "ok"]
         np.testing.assert_allclose(f["param_kp"][()], [400.0, 100.0])
@@ -41,11 +42,17 @@ def test_xarray_named_dimensions(result, tmp_path):
     xr = pytest.importorskip("xarray")
     p = write_result(tmp_path / "r.h5", result)
     with xr.open_dataset(p, engine="h5netcdf") as ds:
-        assert ds["q"].dims == ("trial", "time", "dof")
+        assert ds["q"].dims == ("trial", "time", "qpos")
+        assert ds["qd"].dims == ("trial", "time", "dof") and ds["torque"].dims == ("trial", "time", "dof")
+        assert ds["angles"].dims == ("trial", "time", "coordinate")
         assert ds["marker_goal"].dims == ("trial", "time", "marker", "xyz")
         assert "param_ordering" in ds.coords and list(ds["param_ordering"].values) == ["paper", "swapped"]
-        e = ds["q"].sel(dof="elbow_flexion_l", trial=1).values
-        np.testing.assert_allclose(e, result.q[1, :, result.dof_names.index("elbow_flexion_l")])
+        e = ds["angles"].sel(coordinate="elbow_flexion_l", trial=1).values
+        np.testing.assert_allclose(e, result.angles[1, :, result.coord_names.index("elbow_flexion_l")])
+        w = ds["q"].sel(qpos="shoulder_r_qw", trial=1).values  # a ball joint's quaternion, unit
+        quat = ds["q"].sel(qpos=[f"shoulder_r_q{c}" for c in "wxyz"], trial=1).values
+        np.testing.assert_allclose(np.linalg.norm(quat, axis=-1), 1.0, atol=1e-5)
+        assert np.all(np.abs(w) <= 1.0)
         assert ds["time"].attrs["units"] == "s"
 
 
@@ -81,12 +88,43 @@ def test_streamed_file_equals_in_memory_file(tmp_path):
     full = Reconstruction(model, data, trials, device="cpu", sim=sim).run(progress=False)
     a = write_result(tmp_path / "a.h5", full)
     rec = Reconstruction(model, data, trials, device="cpu", sim=sim)
-    w = ResultWriter(tmp_path / "b.h5", rec.T, full.time, model.dof_names, model.marker_names, rec.L, rec.dtype)
+    names = {"qpos": model.q_names, "dof": model.dof_names, "coordinate": model.coord_names}
+    w = ResultWriter(tmp_path / "b.h5", rec.T, full.time, names, model.marker_names, rec.L, rec.dtype)
     meta = rec.run(progress=False, sink=w.write, keep=False)
     assert meta.q is None and meta.status == ["ok", "ok"]
     b = w.close(meta)
     with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
-        for name in ("q", "torque", "marker_goal", "marker_error", "dq_bound", "dq_max", "level_cond", "rank", "q_true",
+        for name in ("q", "angles", "torque", "marker_goal", "marker_error", "dq_bound", "dq_max", "level_cond", "rank", "q_true",
                      "controlled_level", "status"):
             np.testing.assert_array_equal(fa[name][()], fb[name][()], err_msg=name)
         assert fb.attrs["complete"]
+
+
+def test_gather_reads_both_schema_versions(result, tmp_path):
+    """A schema-2 file (q over qpos, angles over coordinate) and a schema-1 file (q over dof, as
+    written before ball joints) gather into rows with the same columns; the joint error comes
+    from the angles in the first, from q in the second."""
+    from mdcwarp.io.gather import gather
+
+    (tmp_path / "new").mkdir()
+    write_result(tmp_path / "new" / "results.h5", result)
+    (tmp_path / "old").mkdir()
+    F, M = len(result.time), len(result.marker_names)
+    with h5py.File(tmp_path / "old" / "results.h5", "w") as f:  # the fields gather reads, as schema 1 had them
+        f["time"] = result.time
+        f["marker_error"] = np.full((1, F, M), 0.002)
+        f["controlled_level"] = np.ones((1, M), np.int32)
+        f["status"] = np.array(["ok"], dtype=object).astype(h5py.string_dtype())
+        f["hierarchy"] = np.array(["LWRA"], dtype=object).astype(h5py.string_dtype())
+        f["q"] = np.full((1, F, 3), 0.1)
+        f["q_true"] = np.zeros((1, F, 3))
+        f.attrs["schema_version"] = "1.0"
+        f.attrs["complete"] = True
+    rows, bad = gather(str(tmp_path))
+    assert bad == [] and len(rows) == 3
+    old = [r for r in rows if r["job"].endswith("old")][0]
+    assert old["rms_all_mm"] == pytest.approx(2.0) and old["joint_rms_rad"] == pytest.approx(0.1)
+    new = [r for r in rows if r["job"].endswith("new")]
+    err = result.angles - result.angles_true
+    sel = result.time >= 0.5
+    assert new[0]["joint_rms_rad"] == pytest.approx(float(np.sqrt(np.nanmean(err[0, sel] ** 2))), rel=1e-5)

@@ -12,11 +12,50 @@ def test_default_model_has_paper_joints():
     assert m.n >= 25
     for name in ("lumbar_flexion", "neck_rotation", "shoulder_abduction_r", "elbow_flexion_l", "pronation_r",
                  "wrist_deviation_l", "hip_rotation_r", "knee_flexion_l", "ankle_dorsiflexion_r"):
-        assert name in m.dof_names
+        assert name in m.coord_names
     f = build_human(root="floating")
     assert f.n == m.n + 6
-    assert f.dof_names[:6] == ["pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_yaw", "pelvis_pitch", "pelvis_roll"]
+    assert f.dof_names[:6] == ["pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_rx", "pelvis_ry", "pelvis_rz"]
+    assert f.q_names[:7] == ["pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_qw", "pelvis_qx", "pelvis_qy", "pelvis_qz"]
+    assert f.coord_names[:6] == ["pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_yaw", "pelvis_pitch", "pelvis_roll"]
     assert np.all(m.q_lower < m.q_upper)
+    assert np.all(m.coord_lower < m.coord_upper)
+
+
+def test_three_rotations_meet_in_ball_joints_only():
+    """Shoulders, hips, lumbar and neck are ball joints (a quaternion each: nq = n + balls); no
+    chain of hinges inside one segment has three axes, and the two-axis chains are perpendicular
+    (their axes never align, so no pose of theirs is singular)."""
+    from mdcwarp.model.skeleton import HINGE
+    for root in ("fixed", "floating"):
+        m = build_human(root=root)
+        balls = {"lumbar", "neck", "shoulder_r", "shoulder_l", "hip_r", "hip_l"} | ({"root"} if root == "floating" else set())
+        assert set(m.ball_names) == balls
+        assert m.nq == m.n + len(balls)
+        for s in range(len(m.segment_names)):
+            hinges = np.flatnonzero((m.dof_segment == s) & (m.dof_type == HINGE))
+            assert len(hinges) <= 2
+            if len(hinges) == 2:
+                assert abs(np.dot(m.dof_axis[hinges[0]], m.dof_axis[hinges[1]])) < 1e-12
+        # every DoF with mass is the last of its segment: no massive link between two DoFs of one joint
+        for i in range(m.n - 1):
+            if m.dof_segment[i + 1] == m.dof_segment[i] and m.dof_parent[i + 1] == i:
+                assert m.link_mass[i] == 0.0
+
+
+def test_coordinates_round_trip_and_manifold_integration():
+    """q_from_coordinates and coordinates invert each other away from the reported angles' gimbal
+    pose; integrate and difference invert each other and keep quaternions unit."""
+    m = build_human()
+    rng = np.random.default_rng(5)
+    c = rng.uniform(-1.2, 1.2, (50, len(m.coord_names)))
+    q = m.q_from_coordinates(c)
+    np.testing.assert_allclose(m.coordinates(q), c, atol=1e-12)
+    v = rng.uniform(-1.5, 1.5, (50, m.n))  # rotations under pi: the log is the short way
+    q2 = m.integrate(q, v, 0.7)
+    np.testing.assert_allclose(m.difference(q2, q), 0.7 * v, atol=1e-10)
+    for a in m.ball_qadr:
+        np.testing.assert_allclose(np.linalg.norm(q2[:, a:a + 4], axis=1), 1.0, atol=1e-14)
 
 
 def test_deleva_mass_fractions_sum_to_one():
@@ -98,6 +137,13 @@ def test_mjcf_loads_in_mujoco():
     for root in ("fixed", "floating"):
         m = build_human(root=root)
         mm = mujoco.MjModel.from_xml_string(to_mjcf(m))
-        assert mm.nq == m.n and mm.nv == m.n and mm.nsite == m.nmarkers
-        assert [mm.joint(i).name for i in range(mm.njnt)] == m.dof_names
+        assert mm.nq == m.nq and mm.nv == m.n and mm.nsite == m.nmarkers
+        hinges = [m.dof_names[i] for i in range(m.n) if m.dof_type[i] != 2 and not (root == "floating" and i < 3)]
+        names = [mm.joint(i).name for i in range(mm.njnt)]
+        assert sorted(names) == sorted(hinges + m.ball_names)
+        ball, free = mujoco.mjtJoint.mjJNT_BALL, mujoco.mjtJoint.mjJNT_FREE
+        kinds = {mm.joint(i).name: mm.jnt_type[i] for i in range(mm.njnt)}
+        assert all(kinds[b] == (free if b == "root" else ball) for b in m.ball_names)
+        assert not mm.jnt_limited.any()  # ranges written, not enforced (the project's dynamics have none)
+        assert mujoco.MjModel.from_xml_string(to_mjcf(m, limits=True)).jnt_limited.sum() == len(hinges)
         assert sum(mm.body_mass[1:]) == pytest.approx(m.total_mass if root == "floating" else m.total_mass + 1.0)

@@ -35,12 +35,14 @@ def _check_whole(data, res, rms_mm, max_mm):
 
 def test_cmu_85_02_whole_trial(shared_data):
     """CMU 85_02 (120 Hz, 41 markers, 6.7 s of fast dance with a jump): the whole trial, all
-    markers in one level; measured 24.0 mm RMS, 124 mm max (the 7-level hierarchy diverges)."""
+    markers in one level; measured 23.3 mm RMS, 171 mm max (the peak: RFWT landing the jump at
+    4.8 s; with three-hinge shoulders, hips and trunk it was 24.0 mm RMS, 124 mm max; the
+    7-level hierarchy diverges)."""
     assert (shared_data / "cmu" / "85_02.c3d").exists()
     data, res = _run(["device=cpu", "plots=false", "data=cmu_85_02", "model.markerset=cmu41",
                       "markers=full41_flat", "solver.cutoff_hz=8", "solver.dt=0.004", "gains.kp=6400", "gains.kv=80"])
     assert data.nframes == 810
-    _check_whole(data, res, rms_mm=27.0, max_mm=160.0)
+    _check_whole(data, res, rms_mm=26.0, max_mm=180.0)
 
 
 def test_hamner_running_whole_trial(shared_data):
@@ -55,10 +57,10 @@ def test_hamner_running_whole_trial(shared_data):
 
     m = build_human()
     slack = np.radians(5.0)
-    for i, name in enumerate(m.dof_names):
+    for i, name in enumerate(m.coord_names):
         if name.startswith(("shoulder_", "elbow_")):
-            q = res.q[0, :, i]
-            assert np.all((q > m.q_lower[i] - slack) & (q < m.q_upper[i] + slack)), (name, np.degrees([q.min(), q.max()]))
+            a = res.angles[0, :, i]
+            assert np.all((a > m.coord_lower[i] - slack) & (a < m.coord_upper[i] + slack)), (name, np.degrees([a.min(), a.max()]))
 
 
 def test_hamner_running_ik_baseline(shared_data):

@@ -63,12 +63,12 @@ def test_determined_joint_error_within_bound_paper_markers(paper_run):
     x_true = dyn.marker_positions(res.q_true[0, frames], markers)
     q_star = onto_markers(dyn, q, markers, x_true)
     assert np.abs(dyn.marker_positions(q_star, markers) - x_true).max() < 1e-9
-    determined = np.linalg.norm(q - q_star, axis=1)
+    determined = np.linalg.norm(model.difference(q_star, q), axis=1)
     bound = res.dq_bound[0, frames]
     assert np.mean(determined <= bound) >= 0.99, np.mean(determined <= bound)
     assert np.median(determined / bound) > 0.01  # the bound is not vacuous
     # the recorded estimate dq = Jbar_x Dx_x is that correction, q* - q
-    err = np.linalg.norm(res.dq[0, frames] - (q_star - q), axis=1)
+    err = np.linalg.norm(res.dq[0, frames] - model.difference(q_star, q), axis=1)
     assert np.median(err / determined) < 0.05
 
 
@@ -79,9 +79,9 @@ def test_posture_holds_the_undetermined_directions(paper_run):
     distal joints drift by 60-230 degrees here."""
     model, _, res = paper_run
     sel = res.time >= 0.5
-    rms = np.sqrt(np.mean((res.q[0, sel] - res.q_true[0, sel]) ** 2, axis=0))
-    rot = np.array(["pelvis_t" not in d for d in model.dof_names])  # angles only
-    worst = model.dof_names[int(np.argmax(np.where(rot, rms, 0)))]
+    rms = np.sqrt(np.mean((res.angles[0, sel] - res.angles_true[0, sel]) ** 2, axis=0))
+    rot = np.array(["pelvis_t" not in d for d in model.coord_names])  # angles only
+    worst = model.coord_names[int(np.argmax(np.where(rot, rms, 0)))]
     assert np.degrees(rms[rot]).max() < 25.0, (worst, np.degrees(rms[rot]).max())
 
 
@@ -94,7 +94,7 @@ def test_determined_joint_error_within_bound_41_markers(full_run):
     assert res.status == ["ok"]
     frames = np.flatnonzero(res.time >= 0.5)[::3]
     q = res.q[0, frames]
-    dq_true = res.q_true[0, frames] - q
+    dq_true = model.difference(res.q_true[0, frames], q)
     dyn = Dynamics(model, trials=len(frames), dtype="float64", device="cpu")
     A = dyn.crba(q)
     Js = [dyn.marker_jacobians(q, None, list(lv))[3] for lv in levels]
@@ -115,8 +115,8 @@ def test_undetermined_joints_are_named(paper_run):
     markers = [m for lv in PAPER_LEVELS for m in lv]
     J = dyn.marker_jacobians(res.q[0, 100:101], None, markers)[3][0]
     undetermined = {model.dof_names[i] for i in np.flatnonzero(np.abs(J).max(0) == 0)}
-    assert {"knee_flexion_l", "neck_rotation", "wrist_flexion_r", "ankle_inversion_r"} <= undetermined
-    assert "elbow_flexion_l" not in undetermined and "lumbar_rotation" not in undetermined
+    assert {"knee_flexion_l", "neck_rx", "neck_ry", "neck_rz", "wrist_flexion_r", "ankle_inversion_r"} <= undetermined
+    assert "elbow_flexion_l" not in undetermined and "lumbar_rz" not in undetermined
 
 
 @pytest.mark.parametrize("device", devices())

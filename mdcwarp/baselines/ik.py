@@ -94,8 +94,9 @@ class InverseKinematics:
         ikw = self.ns.IKWork()
         ikw.H = alloc((T, n, n), self.scalar, dev)
         ikw.Lc = alloc((T, n, n), self.scalar, dev)
-        for name in ("g", "qprev", "qd0"):
+        for name in ("g", "qd0"):
             setattr(ikw, name, alloc((T, n), self.scalar, dev))
+        ikw.qprev = alloc((T, m0.nq), self.scalar, dev)
         self.ikw = ikw
         self.model_id = wp.array(np.array([tr.model for tr in self.trials], np.int32), dtype=wp.int32, device=dev)
         self.data_id = wp.array(np.array([tr.data for tr in self.trials], np.int32), dtype=wp.int32, device=dev)
@@ -110,14 +111,15 @@ class InverseKinematics:
         return q
 
     def run(self, progress: bool = True) -> Result:
-        T, n, M, F = self.T, self.n, self.M, self.F
+        T, M, F = self.T, self.M, self.F
         dev = self.device
-        q = alloc((T, n), self.scalar, dev)
+        nq = self.models[0].nq
+        q = alloc((T, nq), self.scalar, dev)
         q.assign(self._start().astype(self.dtype))
         C = min(self.s.chunk, F)
-        q_out = alloc((T, C, n), self.scalar, dev)
+        q_out = alloc((T, C, nq), self.scalar, dev)
         x_out = alloc((T, C, M), self.dns.vec3, dev)
-        Q = np.full((T, F, n), np.nan, self.dtype)
+        Q = np.full((T, F, nq), np.nan, self.dtype)
         X = np.full((T, F, M, 3), np.nan, self.dtype)
         wp.load_module(self.ns.ik_kernel.module, device=dev)
         s = self.scalar
@@ -148,10 +150,15 @@ class InverseKinematics:
         rate = self.data[0].rate
         goal = np.where(self.valid_np[[tr.data for tr in self.trials]][..., None],
                         self.targets_np[[tr.data for tr in self.trials]], np.nan).astype(self.dtype)
-        dq = np.full_like(Q, np.nan)
+        dq = np.full((T, F, m0.n), np.nan, self.dtype)
         derived = frame_metrics(X, goal, dq)
         err = derived["marker_error"]
-        qd = np.gradient(Q, 1.0 / rate, axis=1) if F > 2 else np.zeros_like(Q)
+        qd = np.zeros((T, F, m0.n), self.dtype)  # central differences on the manifold, one-sided at the ends
+        if F > 1:
+            Qd = Q.astype(np.float64)
+            qd[:, 1:-1] = m0.difference(Qd[:, 2:], Qd[:, :-2]) * (0.5 * rate)
+            qd[:, 0] = m0.difference(Qd[:, 1], Qd[:, 0]) * rate
+            qd[:, -1] = m0.difference(Qd[:, -1], Qd[:, -2]) * rate
         with np.errstate(invalid="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             used = self.weights_np[:, None, :] > 0
@@ -162,9 +169,11 @@ class InverseKinematics:
         info = dict(wall_time=wall, solver="ik", iters=self.s.iters, device=self.device,
                     dtype=np.dtype(self.dtype).name, trials=T, frames_per_second=F * T / wall,
                     seconds_per_trial_step=wall / (F * T), realtime_factor=(F - 1) / rate / wall, compile_time=0.0)
-        return Result(time=np.arange(F) / rate, q=Q, qd=qd, torque=np.full_like(Q, np.nan), dq=dq,
+        return Result(time=np.arange(F) / rate, q=Q, qd=qd, torque=np.full_like(dq, np.nan), dq=dq,
                       marker_tracked=X, marker_goal=goal, level_error=lev, level_cond=np.full_like(lev, np.nan),
                       dq_bound=np.full((T, F), np.nan, self.dtype), **derived,
                       rank=np.zeros((T, F), np.int32), status=status, controlled=controlled,
                       dof_names=list(m0.dof_names), marker_names=list(m0.marker_names), trials=self.trials,
-                      q_true=q_true, info=info)
+                      q_true=q_true, info=info, q_names=list(m0.q_names), coord_names=list(m0.coord_names),
+                      angles=m0.coordinates(Q.astype(np.float64)).astype(self.dtype),
+                      angles_true=None if q_true is None else m0.coordinates(q_true))

@@ -3,7 +3,8 @@
 One thread per trial walks the frames in order; per frame it runs ``iters`` damped Gauss-Newton
 (Levenberg-Marquardt) iterations on the weighted marker residuals, warm-started from the previous
 frame, with a small pull toward that previous solution (keeps undetermined joints still) and the
-joint limits enforced by projection after every step. The normal equations are accumulated from
+hinge limits enforced by projection after every step (ball joints unbounded). Steps are taken in
+the velocity coordinates and applied on the manifold (quaternions turned, not added). The normal equations are accumulated from
 the marker Jacobian columns along each marker's ancestor path (tree sparsity) and solved by a
 Cholesky factorisation, all inside the kernel.
 """
@@ -17,8 +18,9 @@ import warp as wp
 from .._warp import per_scalar
 from ..control.linalg import cho_solve, cholesky
 from ..dynamics.algorithms import forward_kinematics
+from ..dynamics.joints import dof_difference, integrate_positions
 from ..dynamics.markers import marker_position
-from ..types import structs
+from ..types import BALL, structs
 
 __all__ = ["get", "ik_kernel"]
 
@@ -37,13 +39,15 @@ def ik_kernel(mdl: Any, model_id: wp.array(dtype=wp.int32), data_id: wp.array(dt
     H = ik.H[t]
     Lc = ik.Lc[t]
     g = ik.g[t]
+    qt = q[t]
+    qprev = ik.qprev[t]
     for f in range(f0, f1):
-        for i in range(n):
-            ik.qprev[t, i] = q[t, i]
+        for i in range(mdl.nq):
+            qprev[i] = qt[i]
         for it in range(iters):
             forward_kinematics(mdl, v, t, q, ik.qd0, w)
             for i in range(n):
-                g[i] = prior * (q[t, i] - ik.qprev[t, i])
+                g[i] = prior * dof_difference(mdl, i, qt, qprev)
                 for j in range(n):
                     H[i, j] = zero
             for m in range(mdl.nmarkers):
@@ -68,15 +72,18 @@ def ik_kernel(mdl: Any, model_id: wp.array(dtype=wp.int32), data_id: wp.array(dt
             cholesky(H, Lc, n, zero)
             cho_solve(Lc, n, g)
             for i in range(n):
-                qi = q[t, i] - g[i]
-                qi = wp.min(wp.max(qi, mdl.q_lower[i]), mdl.q_upper[i])
-                q[t, i] = qi
+                g[i] = -g[i]
+            integrate_positions(mdl, qt, g, type(damping)(1.0))  # the Gauss-Newton step, on the manifold
+            for i in range(n):
+                if mdl.jtype[i] != BALL:  # hinge and slide ranges by projection
+                    a = mdl.qadr[i]
+                    qt[a] = wp.min(wp.max(qt[a], mdl.q_lower[i]), mdl.q_upper[i])
         # record the frame
         forward_kinematics(mdl, v, t, q, ik.qd0, w)
         for m in range(mdl.nmarkers):
             x_out[t, f - f0, m] = marker_position(mdl, v, t, m, w)
-        for i in range(n):
-            q_out[t, f - f0, i] = q[t, i]
+        for i in range(mdl.nq):
+            q_out[t, f - f0, i] = qt[i]
 
 
 for _scalar in (wp.float32, wp.float64):  # both at import: the module's content is fixed

@@ -50,7 +50,8 @@ import warp as wp
 from .. import native
 from .._warp import per_scalar
 from ..dynamics.factor import whiten_row1
-from ..types import POSTURE_JOINT, structs
+from ..dynamics.joints import dof_difference
+from ..types import BALL, POSTURE_JOINT, structs
 from . import linalg
 from .linalg import GENERIC_LOOPS, dot_rows, jacobi_eigvals
 
@@ -305,9 +306,11 @@ def joint_limit_level(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d
     Jr = c.Jr[t]
     r = int(0)
     for i in range(n):
+        if mdl.jtype[i] == BALL:  # a ball's orientation has no interval per DoF
+            continue
         lo = mdl.q_lower[i] + tasks.jl_margin
         hi = mdl.q_upper[i] - tasks.jl_margin
-        qi = q[t, i]
+        qi = q[t, mdl.qadr[i]]
         target = qi
         if qi < lo:
             target = lo
@@ -335,8 +338,8 @@ def joint_limit_level(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d
 def posture(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any), w: Any, c: Any, tasks: Any,
             refresh: int, whiten: wp.Function, whitened_force: wp.Function, dot_sup: wp.Function,
             sub_sup: wp.Function, proj_off: wp.Function):
-    """z += the posture acceleration p = kp (q_n - q) - kv qd, restricted to the null space of
-    every task level.
+    """z += the posture acceleration p = kp (q_n ⊖ q) - kv qd, restricted to the null space of
+    every task level (q_n ⊖ q: the velocity taking q to q_n in unit time, dof_difference).
 
     ``post_metric`` 1 (joint): p is first projected Euclidean-orthogonally in joint space off
     the task rows (their joint-space span is L^T D^1/2 U~, orthonormalised into c.Vq), so the
@@ -353,6 +356,7 @@ def posture(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any
     tiny = type(tasks.sr_eps)(1e-30)
     n = mdl.n
     qn = tasks.q_nominal[t % tasks.q_nominal.shape[0]]
+    qt = q[t]
     kp = tasks.post_kp[t]
     kv = tasks.post_kv[t]
     p = c.post_acc[t]
@@ -362,7 +366,7 @@ def posture(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any
     if c.nsat[t] >= n:  # the tasks take every direction: no null space is left
         return
     for i in range(n):
-        p[i] = tasks.post_mask[i] * kp * (qn[i] - q[t, i]) - kv * qd[t, i]
+        p[i] = tasks.post_mask[i] * kp * dof_difference(mdl, i, qn, qt) - kv * qd[t, i]
     sup = c.sup[t]
     ns = c.nsup[t]
     if tasks.post_metric == POSTURE_JOINT:

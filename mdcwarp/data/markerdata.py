@@ -18,8 +18,8 @@ class MarkerData:
         rate: capture rate [Hz].
         xyz: (F, M, 3) positions [m]; NaN where a marker was not seen.
         source: where the data came from (file path or generator description).
-        q_true: (F, n) generating joint trajectory when known (synthetic data), else None.
-        dof_names: names of q_true's columns.
+        q_true: (F, nq) generating position state when known (synthetic data), else None.
+        q_names: names of q_true's columns (``Model.q_names``).
         meta: free-form provenance (noise level, seed, generating model, ...).
     """
 
@@ -28,7 +28,7 @@ class MarkerData:
     xyz: np.ndarray
     source: str = ""
     q_true: np.ndarray | None = None
-    dof_names: list[str] | None = None
+    q_names: list[str] | None = None
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -63,7 +63,7 @@ class MarkerData:
         idx = self.index(labels)
         fr = frames if frames is not None else slice(None)
         qt = None if self.q_true is None else self.q_true[fr]
-        return MarkerData(list(labels), self.rate, self.xyz[fr][:, idx], self.source, qt, self.dof_names, dict(self.meta))
+        return MarkerData(list(labels), self.rate, self.xyz[fr][:, idx], self.source, qt, self.q_names, dict(self.meta))
 
     def index(self, labels) -> np.ndarray:
         lookup = {m: i for i, m in enumerate(self.labels)}

@@ -40,6 +40,7 @@ def forward_kinematics(mdl: Any, v: int, t: int, q: wp.array2d(dtype=Any),
     """Link poses, motion subspaces, spatial velocities and inertias of trial t."""
     ident = wp.identity(n=3, dtype=type(mdl.mass).dtype)
     vzero = type(mdl.com).dtype()
+    qt = q[t]
     for i in range(mdl.n):
         par = mdl.parent[i]
         Rp = ident
@@ -51,7 +52,7 @@ def forward_kinematics(mdl: Any, v: int, t: int, q: wp.array2d(dtype=Any),
             pp = w.p[t, par]
             vwp = w.vw[t, par]
             vvp = w.vv[t, par]
-        Ri, o, sw, sv = link_frame(mdl, v, i, Rp, pp, q[t, i])
+        Ri, o, sw, sv = link_frame(mdl, v, i, Rp, pp, qt)
         w.R[t, i] = Ri
         w.p[t, i] = o
         w.sw[t, i] = sw
@@ -86,7 +87,13 @@ def rnea(mdl: Any, v: int, t: int, qd: wp.array2d(dtype=Any), qdd: wp.array2d(dt
         sv = w.sv[t, i]
         vw = w.vw[t, i]
         vv = w.vv[t, i]
-        aw, av = bias_acc(apw, apv, vw, vv, sw, sv, qd[t, i])
+        jp = mdl.jparent[i]
+        jvw = vzero
+        jvv = vzero
+        if jp >= 0:
+            jvw = w.vw[t, jp]
+            jvv = w.vv[t, jp]
+        aw, av = bias_acc(apw, apv, jvw, jvv, sw, sv, qd[t, i])
         if use_qdd != 0:
             aw = aw + sw * qdd[t, i]
             av = av + sv * qdd[t, i]
@@ -156,6 +163,9 @@ def dynamics_terms(mdl: Any, v: int, t: int, q: wp.array2d(dtype=Any), qd: wp.ar
     vvc = vzero
     awc = vzero
     avc = a0
+    jvw = vzero  # velocity of the link that turns the current DoF's axis (a ball's parent)
+    jvv = vzero
+    qt = q[t]
     for i in range(mdl.n):
         par = mdl.parent[i]
         Rp = ident
@@ -179,10 +189,13 @@ def dynamics_terms(mdl: Any, v: int, t: int, q: wp.array2d(dtype=Any), qd: wp.ar
             apw = w.aw[t, par]
             apv = w.av[t, par]
         qdi = qd[t, i]
-        Ri, o, sw, sv = link_frame(mdl, v, i, Rp, pp, q[t, i])
+        Ri, o, sw, sv = link_frame(mdl, v, i, Rp, pp, qt)
         vw = vwp + sw * qdi
         vv = vvp + sv * qdi
-        aw, av = bias_acc(apw, apv, vw, vv, sw, sv, qdi)
+        if mdl.jparent[i] == par:  # a joint's first DoF (inside a ball the ball's parent stays)
+            jvw = vwp
+            jvv = vvp
+        aw, av = bias_acc(apw, apv, jvw, jvv, sw, sv, qdi)
         w.sw[t, i] = sw
         w.sv[t, i] = sv
         if mdl.keep[i] != 0:  # read later: by a child other than the next link, or for markers

@@ -3,7 +3,8 @@
 :class:`Dynamics` holds the model variants of a batch on one device, in one scalar type, with
 the scratch of T trials, and exposes the algorithms by their usual names (``forward_kinematics``,
 ``marker_jacobians``, ``crba``, ``rnea``, ``forward_dynamics``, ``integrate``). Inputs and outputs
-are numpy arrays with the trial axis first; SI units throughout.
+are numpy arrays with the trial axis first; SI units throughout. Positions q are (T, nq) (ball
+joints as unit quaternions w, x, y, z), velocities, accelerations and forces (T, n).
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ __all__ = ["Dynamics", "upload_models", "alloc", "alloc_work", "check_same_topol
 def check_same_topology(models: Sequence[Model]) -> None:
     ref = models[0]
     for i, m in enumerate(models[1:], 1):
-        if m.dof_names != ref.dof_names or not np.array_equal(m.dof_parent, ref.dof_parent):
+        if m.dof_names != ref.dof_names or not np.array_equal(m.dof_parent, ref.dof_parent) or \
+                not np.array_equal(m.dof_type, ref.dof_type):
             raise ValueError(f"model variant {i} has a different skeleton from variant 0: a batch shares one topology")
         if m.marker_names != ref.marker_names:
             raise ValueError(f"model variant {i} has a different marker set from variant 0: a batch shares one marker set")
@@ -64,6 +66,12 @@ def upload_models(ns, models: Sequence[Model], device: str, gravity: float = 9.8
     mdl = ns.ModelArrays()
     mdl.parent = wp.array(ref.dof_parent.astype(np.int32), dtype=wp.int32, device=device)
     mdl.jtype = wp.array(ref.dof_type.astype(np.int32), dtype=wp.int32, device=device)
+    mdl.qadr = wp.array(ref.dof_qadr.astype(np.int32), dtype=wp.int32, device=device)
+    mdl.jparent = wp.array(ref.dof_jparent.astype(np.int32), dtype=wp.int32, device=device)
+    jsub = np.zeros(ref.n, np.int32)
+    for d in ref.ball_dof:
+        jsub[d:d + 3] = (0, 1, 2)
+    mdl.jsub = wp.array(jsub, dtype=wp.int32, device=device)
     mdl.axis = wp.array(ref.dof_axis.astype(nd), dtype=ns.vec3, device=device)
     mdl.pos0 = wp.array(np.stack([m.dof_pos for m in models]).astype(nd), dtype=ns.vec3, device=device)
     mdl.mass = wp.array(np.stack([m.link_mass for m in models]).astype(nd), dtype=s, device=device)
@@ -91,6 +99,7 @@ def upload_models(ns, models: Sequence[Model], device: str, gravity: float = 9.8
     mdl.body = wp.array(body, dtype=wp.int32, device=device)
     mdl.gravity = ns.vec3(0.0, 0.0, -float(gravity))
     mdl.n = ref.n
+    mdl.nq = ref.nq
     mdl.nmarkers = nm
     return mdl
 
@@ -131,6 +140,7 @@ class Dynamics:
         self.np_dtype = np_dtype(self.scalar)
         self.T = int(trials)
         self.n = self.models[0].n
+        self.nq = self.models[0].nq
         if model_id is None:
             model_id = np.arange(self.T) % len(self.models)
         model_id = np.asarray(model_id, np.int32)
@@ -155,7 +165,7 @@ class Dynamics:
         return a
 
     def _state(self, q, qd):
-        q = self._arr(q, (self.T, self.n), "q")
+        q = self._arr(q, (self.T, self.nq), "q")
         qd = self._arr(np.zeros((self.T, self.n)) if qd is None else qd, (self.T, self.n), "qd")
         return q, qd
 
@@ -251,7 +261,7 @@ class Dynamics:
         return qdd.numpy().astype(np.float64)
 
     def integrate(self, q, qd, tau, dt: float, nsteps: int, gravity: bool = True):
-        """``nsteps`` semi-implicit Euler steps of ``dt`` [s] under constant tau; returns (q, qd)."""
+        """``nsteps`` semi-implicit Euler steps of ``dt`` [s] under constant tau; returns (q (T, nq), qd (T, n))."""
         q, qd = self._state(q, qd)
         tau = self._arr(tau, (self.T, self.n), "tau")
         qdd = alloc((self.T, self.n), self.scalar, self.device)

@@ -31,6 +31,7 @@ from .factor import (
     whiten_rows3,
     whitened_force,
 )
+from .joints import dof_difference, integrate_positions, quat_exp_step, quat_mul, quat_rotation
 from .markers import marker_jacobian, marker_kinematics, marker_position, marker_rows
 from .spatial import bias_acc, link_force, link_frame, link_inertia, rot_axis, skew_sq
 
@@ -107,7 +108,8 @@ def forward_dynamics_kernel(mdl: Any, model_id: wp.array(dtype=wp.int32), q: wp.
 def integrate_kernel(mdl: Any, model_id: wp.array(dtype=wp.int32), q: wp.array2d(dtype=Any),
                      qd: wp.array2d(dtype=Any), tau: wp.array2d(dtype=Any), dt: Any, nsteps: int,
                      gravity_on: int, w: Any, qdd: wp.array2d(dtype=Any)):
-    """nsteps of semi-implicit Euler under constant joint torques tau (per trial, no sync)."""
+    """nsteps of semi-implicit Euler under constant joint torques tau (per trial, no sync); the
+    positions advance on their manifold (integrate_positions)."""
     t = wp.tid()
     v = model_id[t]
     for s in range(nsteps):
@@ -120,10 +122,10 @@ def integrate_kernel(mdl: Any, model_id: wp.array(dtype=wp.int32), q: wp.array2d
         ltdl_solve(mdl, w.L[t], qdd[t])
         for i in range(mdl.n):
             qd[t, i] = qd[t, i] + dt * qdd[t, i]
-            q[t, i] = q[t, i] + dt * qd[t, i]
+        integrate_positions(mdl, q[t], qd[t], dt)
 
 
-FUNCTIONS = (rot_axis, skew_sq, link_frame, link_inertia, bias_acc, link_force, mass_column, forward_kinematics, rnea, crba_into, dynamics_terms, crba, ltdl_inplace, ltdl, ltdl_solve, whiten_rows3, whiten_row1, unwhiten, whiten, whitened_force, marker_kinematics, marker_position, marker_jacobian, marker_rows)
+FUNCTIONS = (quat_rotation, quat_mul, quat_exp_step, integrate_positions, dof_difference, rot_axis, skew_sq, link_frame, link_inertia, bias_acc, link_force, mass_column, forward_kinematics, rnea, crba_into, dynamics_terms, crba, ltdl_inplace, ltdl, ltdl_solve, whiten_rows3, whiten_row1, unwhiten, whiten, whitened_force, marker_kinematics, marker_position, marker_jacobian, marker_rows)
 KERNELS = (kinematics_kernel, inverse_dynamics_kernel, mass_matrix_kernel, terms_kernel, forward_dynamics_kernel, integrate_kernel)
 
 

@@ -9,7 +9,8 @@ from typing import Any
 
 import warp as wp
 
-from ..types import HINGE
+from ..types import BALL, HINGE
+from .joints import quat_rotation
 
 __all__ = ["rot_axis", "skew_sq", "link_frame", "link_inertia", "bias_acc", "link_force"]
 
@@ -41,21 +42,32 @@ def skew_sq(c: Any):
 
 
 @wp.func
-def link_frame(mdl: Any, v: int, i: int, Rp: Any, pp: Any, qi: Any):
+def link_frame(mdl: Any, v: int, i: int, Rp: Any, pp: Any, qt: Any):
     """Orientation, origin [m] and motion subspace (angular sw, linear sv) of link i, from its
-    parent's orientation Rp and origin pp and its joint coordinate qi."""
+    parent's orientation Rp and origin pp and the trial's position state qt (nq,).
+
+    A hinge turns its link about the axis (parent frame), a slide moves it along it; the first
+    DoF of a ball turns its link by the joint's quaternion and the ball's other two share that
+    frame, so a ball's axes are the segment's own x, y, z."""
     ax = mdl.axis[i]
-    z = Rp * ax
+    a = mdl.qadr[i]
     o = pp + Rp * mdl.pos0[v, i]
     Ri = Rp
+    z = Rp * ax
     sw = type(ax)()
     sv = z
     if mdl.jtype[i] == HINGE:
-        Ri = Rp * rot_axis(ax, qi)
+        Ri = Rp * rot_axis(ax, qt[a])
+        sw = z
+        sv = wp.cross(o, z)
+    elif mdl.jtype[i] == BALL:
+        if mdl.jparent[i] == mdl.parent[i]:  # the ball's first DoF carries its rotation
+            Ri = Rp * quat_rotation(qt[a], qt[a + 1], qt[a + 2], qt[a + 3])
+        z = Ri * ax
         sw = z
         sv = wp.cross(o, z)
     else:
-        o = o + z * qi
+        o = o + z * qt[a]
     return Ri, o, sw, sv
 
 
@@ -75,7 +87,9 @@ def link_inertia(mdl: Any, v: int, i: int, Ri: Any, o: Any):
 
 @wp.func
 def bias_acc(apw: Any, apv: Any, vw: Any, vv: Any, sw: Any, sv: Any, qdi: Any):
-    """Spatial acceleration of a link with qdd = 0: the parent's plus (V x S) qd."""
+    """Spatial acceleration of a link with qdd = 0: the parent's plus (V x S) qd, V the velocity
+    of the link that turns S (``ModelArrays.jparent``: for one DoF its own or, the same product,
+    its parent's; inside a ball the ball's parent, since the ball's axes turn with the segment)."""
     aw = apw + wp.cross(vw, sw) * qdi
     av = apv + (wp.cross(vw, sv) + wp.cross(vv, sw)) * qdi
     return aw, av

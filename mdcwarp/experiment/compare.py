@@ -27,7 +27,7 @@ log = logging.getLogger("mdcwarp")
 def solver_metrics(result, t0: float = 0.5) -> list[dict]:
     sel = result.time >= t0
     rate = 1.0 / (result.time[1] - result.time[0])
-    hinge = np.array([not n.endswith(("_tx", "_ty", "_tz")) for n in result.dof_names])
+    hinge = np.array([not n.endswith(("_tx", "_ty", "_tz")) for n in result.coord_names])
     out = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -38,13 +38,13 @@ def solver_metrics(result, t0: float = 0.5) -> list[dict]:
                  "rms_marker_mm": {m: float(1e3 * np.sqrt(np.nanmean(e[:, k] ** 2)))
                                    for k, m in enumerate(np.array(result.marker_names)[used])},
                  "rms_mm": float(1e3 * np.sqrt(np.nanmean(e ** 2))), "max_mm": float(1e3 * np.nanmax(e))}
-            q = result.q[t, sel][:, hinge].astype(np.float64)
+            q = result.angles[t, sel][:, hinge].astype(np.float64)
             jerk = np.diff(q, 3, axis=0) * rate ** 3
             d["jerk_rms_deg_s3"] = float(np.rad2deg(np.sqrt(np.nanmean(jerk ** 2))))
-            if result.q_true is not None:
-                err = np.rad2deg(result.q[t, sel][:, hinge] - result.q_true[t, sel][:, hinge])
+            if result.angles_true is not None:
+                err = np.rad2deg(result.angles[t, sel][:, hinge] - result.angles_true[t, sel][:, hinge])
                 per = np.sqrt(np.nanmean(err ** 2, axis=0))
-                d["joint_rms_deg"] = dict(zip(np.array(result.dof_names)[hinge], per.round(4).tolist()))
+                d["joint_rms_deg"] = dict(zip(np.array(result.coord_names)[hinge], per.round(4).tolist()))
                 d["joint_rms_deg_median"] = float(np.median(per))
                 d["joint_rms_deg_mean"] = float(np.mean(per))
             d["frames_per_second"] = float(len(result.time) / result.info["wall_time"])

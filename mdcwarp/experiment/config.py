@@ -46,7 +46,7 @@ class GainsConf:
 
 @dataclass
 class DataConf:
-    kind: str = "tai_chi"  # tai_chi | c3d | trc
+    kind: str = "tai_chi"  # tai_chi | rom | c3d | trc
     duration: float = 20.0
     rate: float = 60.0
     period: float = 8.0

@@ -19,7 +19,7 @@ from ..control.tasks import ControllerSettings
 from ..data.markerdata import MarkerData
 from ..data.readers import read_markers
 from ..fit.scaling import register_markers, scale_and_register, scaled_copy
-from ..fit.synthetic import tai_chi
+from ..fit.synthetic import range_of_motion, tai_chi
 from ..model.human import Model, build_human
 from ..sim.reconstruct import Reconstruction
 from ..sim.settings import SimSettings
@@ -28,6 +28,9 @@ from .sweep import expand_trials, hierarchy_label
 
 __all__ = ["run_track", "build_job", "make_solver", "model_from_config", "data_from_config", "settings_from_config",
            "summarize", "job_config"]
+
+SYNTHETIC = ("tai_chi", "rom")
+"""Data kinds generated with a known joint trajectory (noise, gap and model-mismatch options)."""
 
 log = logging.getLogger("mdcwarp")
 
@@ -48,10 +51,13 @@ def model_from_config(mc: ModelConf) -> Model:
 
 
 def data_from_config(dc: DataConf, model: Model) -> MarkerData:
-    if dc.kind == "tai_chi":
+    if dc.kind in SYNTHETIC:
         gen = model if float(dc.gen_scale) == 1.0 else scaled_copy(model, float(dc.gen_scale))
-        return tai_chi(duration=float(dc.duration), rate=float(dc.rate), gen_model=gen, noise_mm=float(dc.noise_mm),
-                       gaps=int(dc.gaps), gap_length=float(dc.gap_length), seed=int(dc.seed), period=float(dc.period))
+        kw = dict(duration=float(dc.duration), rate=float(dc.rate), gen_model=gen, noise_mm=float(dc.noise_mm),
+                  gaps=int(dc.gaps), gap_length=float(dc.gap_length), seed=int(dc.seed))
+        if dc.kind == "rom":
+            return range_of_motion(**kw)
+        return tai_chi(period=float(dc.period), **kw)
     if dc.kind in ("c3d", "trc"):
         if not dc.path:
             raise ValueError(f"data={dc.kind} needs data.path=FILE (the marker file to reconstruct)")
@@ -59,7 +65,7 @@ def data_from_config(dc: DataConf, model: Model) -> MarkerData:
         if dc.up:
             kw["up"] = dc.up
         return read_markers(str(dc.path), **kw)
-    raise ValueError(f"unknown data kind {dc.kind!r}: use data=tai_chi, data=c3d or data=trc")
+    raise ValueError(f"unknown data kind {dc.kind!r}: use data=tai_chi, data=rom, data=c3d or data=trc")
 
 
 def _pick(cls, values: dict):
@@ -98,11 +104,11 @@ def summarize(result) -> dict:
     for t in range(len(result.trials)):
         d = {"trial": t, "status": result.status[t], "hierarchy": hierarchy_label(result.trials[t].tasks.levels)}
         d.update(_marker_metrics(result.marker_error[t, sel], result.controlled[t], result.marker_names))
-        if result.q_true is not None:
+        if result.angles_true is not None:
             with np.errstate(invalid="ignore"), warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
-                e = result.q[t, sel] - result.q_true[t, sel]
-                d["joint_rms"] = dict(zip(result.dof_names, np.sqrt(np.nanmean(e * e, axis=0)).round(6).tolist()))
+                e = result.angles[t, sel] - result.angles_true[t, sel]
+                d["joint_rms"] = dict(zip(result.coord_names, np.sqrt(np.nanmean(e * e, axis=0)).round(6).tolist()))
         d["params"] = result.trials[t].params
         out.append(d)
     return {"trials": out, "info": result.info}
@@ -117,12 +123,12 @@ def build_job(cfg):
     trials, model_keys, data_keys = expand_trials(levels, cfg.gains, cfg.sweep)
     base_model = model_from_config(mc)
     data = []
-    if dc.kind == "tai_chi":
+    if dc.kind in SYNTHETIC:
         for seed in data_keys:
             data.append(data_from_config(dc if seed is None else replace(dc, seed=seed), base_model))
     else:
         if any(seed is not None for seed in data_keys):
-            raise ValueError("sweep.seeds applies to synthetic data only (data=tai_chi)")
+            raise ValueError("sweep.seeds applies to synthetic data only (data=tai_chi or data=rom)")
         data.append(data_from_config(dc, base_model))
         missing = [m for m in base_model.marker_names if m not in data[0].labels]
         unmapped = [m for m in data[0].labels if m not in base_model.marker_names]
@@ -219,8 +225,10 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
     path = os.path.join(outdir, cfg.results)
     attrs = {"overrides": " ".join(overrides or [])}
     if _should_stream(cfg, rec):
-        writer = ResultWriter(path, rec.T, np.arange(rec.nframes) / data[0].rate, models[0].dof_names,
-                              models[0].marker_names, rec.L, rec.dtype)
+        m0 = models[0]
+        names = {"qpos": m0.q_names, "dof": m0.dof_names, "coordinate": m0.coord_names}
+        writer = ResultWriter(path, rec.T, np.arange(rec.nframes) / data[0].rate, names, m0.marker_names, rec.L,
+                              rec.dtype)
         try:
             meta = rec.run(progress=True, sink=writer.write, keep=False)
             writer.close(meta, config_yaml, attrs)
@@ -261,8 +269,8 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
     from ..io.opensim import write_mot
 
     k = trial_map[pt]
-    figs.append(write_mot(os.path.join(outdir, f"motion_trial{pt}.mot"), result.time, result.q[k], result.dof_names,
-                          models[trials[pt].model].dof_type, name=f"mdcwarp trial {pt}"))
+    figs.append(write_mot(os.path.join(outdir, f"motion_trial{pt}.mot"), result.time, result.angles[k],
+                          result.coord_names, name=f"mdcwarp trial {pt}"))
     if cfg.animate:
         from ..dynamics import Dynamics
         from ..plot.animate import animate_trial, animation_frames

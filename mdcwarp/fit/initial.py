@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..dynamics.batch import Dynamics
+from ..model.joints import quat_axis_angle
+from ..model.skeleton import BALL
 
 __all__ = ["least_squares_posture", "rigid_yaw_start", "start_postures"]
 
@@ -18,22 +20,25 @@ __all__ = ["least_squares_posture", "rigid_yaw_start", "start_postures"]
 def least_squares_posture(dyn: Dynamics, targets: np.ndarray, weights: np.ndarray, q0: np.ndarray,
                           iters: int = 60, damping: float = 1e-3, prior: float = 1e-3, tol: float = 1e-9,
                           limits: bool = True):
-    """Postures minimising sum_m w_m |x_m(q) - target_m|^2 + prior |q - q0|^2 for every trial,
-    inside the joint limits unless ``limits`` is False.
+    """Postures minimising sum_m w_m |x_m(q) - target_m|^2 + prior |q ⊖ q0|^2 for every trial,
+    inside the hinge limits unless ``limits`` is False (q ⊖ q0: ``Model.difference``; ball joints
+    are unbounded here, the range task of the simulation holds them).
 
-    With limits, each trial is solved by scipy's bounded trust-region least squares ('trf'),
-    with the marker Jacobians of the Warp kernels; without, by a batched Levenberg-Marquardt.
-    Unbounded fits can land on a mirrored arm (upper arm turned 170 degrees, elbow bent
-    backwards) that places the markers about as well; the simulation would then start there.
+    Steps are taken in the velocity coordinates (n) and applied on the manifold
+    (``Model.integrate``). With limits, each trial is solved by scipy's bounded trust-region
+    least squares ('trf') about the current posture, re-centred a few times; without, by a
+    batched Levenberg-Marquardt. Unbounded fits can land on a mirrored arm (upper arm turned
+    170 degrees, elbow bent backwards) that places the markers about as well; the simulation
+    would then start there.
 
     Args:
         dyn: a float64 :class:`Dynamics` with T trials over the model's M markers.
         targets: (T, M, 3) [m] (ignored where weights are 0); weights: (T, M) >= 0.
-        q0: (T, n) start and prior posture; damping: Levenberg-Marquardt damping (relative);
+        q0: (T, nq) start and prior posture; damping: Levenberg-Marquardt damping (relative);
         prior: weight of the pull toward q0 (keeps undetermined joints where they are).
 
     Returns:
-        q: (T, n) and rms: (T,) [m] weighted RMS marker residual.
+        q: (T, nq) and rms: (T,) [m] weighted RMS marker residual.
     """
     T, M = weights.shape
     w3 = np.repeat(weights, 3, axis=1)  # (T, 3M)
@@ -48,13 +53,19 @@ def least_squares_posture(dyn: Dynamics, targets: np.ndarray, weights: np.ndarra
     return q, rms
 
 
-def _bounded(dyn, tgt, w3, q0, iters, prior):
+def _bounded(dyn, tgt, w3, q0, iters, prior, recentre: int = 3):
     from scipy.optimize import least_squares  # noqa: PLC0415 (start-up only)
 
     model = dyn.models[0]
-    lo, hi = model.q_lower, model.q_upper
-    span = np.where(np.isfinite(hi - lo), hi - lo, 1.0)
-    q = np.clip(q0, lo + 1e-6 * span, hi - 1e-6 * span)
+    lin = model.dof_type != BALL
+    lo_q = np.full(model.nq, -np.inf)
+    hi_q = np.full(model.nq, np.inf)
+    lo_q[model.dof_qadr[lin]] = model.q_lower[lin]
+    hi_q[model.dof_qadr[lin]] = model.q_upper[lin]
+    span = np.where(np.isfinite(hi_q - lo_q), hi_q - lo_q, 1.0)
+    q = np.array(q0, float)
+    q = np.where(np.isfinite(lo_q), np.maximum(q, lo_q + 1e-6 * span), q)
+    q = np.where(np.isfinite(hi_q), np.minimum(q, hi_q - 1e-6 * span), q)
     sp = np.sqrt(prior)
     mid = dyn.model_id.numpy()
     single = {}  # one-trial Dynamics per model variant: each residual evaluates one posture only
@@ -66,39 +77,50 @@ def _bounded(dyn, tgt, w3, q0, iters, prior):
         if mid[t] not in single:
             single[mid[t]] = Dynamics(dyn.models, trials=1, model_id=[mid[t]], dtype="float64", device=dyn.device)
         one = single[mid[t]]
+        for _ in range(recentre):  # the tangent step is exact to first order about its centre
+            qc = q[t].copy()
+            lo = np.where(lin, lo_q[model.dof_qadr] - qc[model.dof_qadr], -np.inf)
+            hi = np.where(lin, hi_q[model.dof_qadr] - qc[model.dof_qadr], np.inf)
 
-        def fun(x, t=t, one=one, sw=sw, rows=rows):
-            r = one.marker_positions(x[None])[0].reshape(-1) - tgt[t]
-            return np.concatenate([(sw * r)[rows], sp * (x - q0[t])])
+            def fun(x, t=t, one=one, sw=sw, rows=rows, qc=qc):
+                qx = model.integrate(qc, x)
+                r = one.marker_positions(qx[None])[0].reshape(-1) - tgt[t]
+                return np.concatenate([(sw * r)[rows], sp * model.difference(qx, q0[t])])
 
-        def jac(x, one=one, sw=sw, rows=rows):
-            J = one.marker_jacobians(x[None])[3][0]
-            return np.vstack([(sw[:, None] * J)[rows], sp * np.eye(x.size)])
+            def jac(x, one=one, sw=sw, rows=rows, qc=qc):
+                J = one.marker_jacobians(model.integrate(qc, x)[None])[3][0]
+                return np.vstack([(sw[:, None] * J)[rows], sp * np.eye(x.size)])
 
-        q[t] = least_squares(fun, q[t], jac=jac, bounds=(lo, hi), method="trf", max_nfev=4 * iters).x
+            x = least_squares(fun, np.zeros(model.n), jac=jac, bounds=(np.minimum(lo, 0), np.maximum(hi, 0)),
+                              method="trf", max_nfev=4 * iters).x
+            q[t] = model.integrate(qc, x)
+            if np.abs(x).max() < 1e-9:
+                break
     return q
 
 
 def _levenberg_marquardt(dyn, tgt, w3, q, iters, damping, prior, tol):
+    model = dyn.models[0]
     T = q.shape[0]
     q0 = q.copy()
     lam = np.full(T, damping)
-    eye = np.eye(q.shape[1])
+    eye = np.eye(model.n)
 
     def cost(qq):
         x = dyn.marker_positions(qq).reshape(tgt.shape)
         r = np.where(w3 > 0, x - tgt, 0.0)
-        return r, (w3 * r * r).sum(1) + prior * ((qq - q0) ** 2).sum(1)
+        d = model.difference(qq, q0)
+        return r, (w3 * r * r).sum(1) + prior * (d ** 2).sum(1)
 
     r, c = cost(q)
     for _ in range(iters):
         _, _, _, J = dyn.marker_jacobians(q)
         Jw = J * w3[:, :, None]
         H = np.einsum("tri,trj->tij", Jw, J) + prior * eye
-        g = np.einsum("tri,tr->ti", Jw, r) + prior * (q - q0)
+        g = np.einsum("tri,tr->ti", Jw, r) + prior * model.difference(q, q0)
         Hd = H + lam[:, None, None] * (np.einsum("tii->ti", H)[:, :, None] * eye + 1e-9 * eye)
         step = np.linalg.solve(Hd, -g[..., None])[..., 0]
-        qn = q + step
+        qn = model.integrate(q, step)
         rn, cn = cost(qn)
         better = cn < c
         q[better], r[better], lam[better] = qn[better], rn[better], lam[better] * 0.3
@@ -110,21 +132,22 @@ def _levenberg_marquardt(dyn, tgt, w3, q, iters, damping, prior, tol):
 
 
 def rigid_yaw_start(dyn: Dynamics, targets: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """(T, n) zero pose with the floating root turned (yaw) and moved so that the model's markers
+    """(T, nq) zero pose with the floating root turned (yaw) and moved so that the model's markers
     best match ``targets`` (weighted 2-D Procrustes about the vertical, mean height). With a fixed
-    root it returns zeros. The least-squares posture then starts from this guess."""
+    root it returns the zero pose. The least-squares posture then starts from this guess."""
     model = dyn.models[0]
     T = weights.shape[0]
-    q = np.zeros((T, model.n))
+    q = np.tile(model.neutral_q(), (T, 1))
     if model.root != "floating":
         return q
-    x0 = dyn.marker_positions(q)  # (T, M, 3)
-    base = np.array([[0.0, 0.0, dyn.models[v].root_height] for v in dyn.model_id.numpy()])
+    q[:, :3] = 0.0
+    x0 = dyn.marker_positions(q)  # (T, M, 3): the zero pose with the pelvis origin at the world origin
     for t in range(T):
         w = weights[t]
         if w.sum() <= 0:
+            q[t, 2] = dyn.models[int(dyn.model_id.numpy()[t])].root_height
             continue
-        a = x0[t] - base[t]
+        a = x0[t]
         b = np.nan_to_num(targets[t])
         wa = (w[:, None] * a).sum(0) / w.sum()
         wb = (w[:, None] * b).sum(0) / w.sum()
@@ -134,13 +157,13 @@ def rigid_yaw_start(dyn: Dynamics, targets: np.ndarray, weights: np.ndarray) -> 
         c, s = np.cos(yaw), np.sin(yaw)
         Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         q[t, :3] = wb - Rz @ wa
-        q[t, 3] = yaw
+        q[t, 3:7] = quat_axis_angle((0.0, 0.0, 1.0), yaw)
     return q
 
 
 def start_postures(models, trials, first_goals: np.ndarray, first_valid: np.ndarray, init: str, device: str,
                    log=None) -> tuple[np.ndarray, np.ndarray | None]:
-    """(T, n) start posture of every trial (``SimSettings.init``), computed once per distinct
+    """(T, nq) start posture of every trial (``SimSettings.init``), computed once per distinct
     (model variant, data item, controlled markers) and shared by the trials that have it.
 
     ``first_goals`` (D, M, 3) [m] and ``first_valid`` (D, M) are the first-frame goals of each
@@ -153,7 +176,7 @@ def start_postures(models, trials, first_goals: np.ndarray, first_valid: np.ndar
         keys.append((tr.model, tr.data, used))
     uniq = list(dict.fromkeys(keys))
     first = [keys.index(k) for k in uniq]
-    q = np.zeros((len(uniq), m0.n))
+    q = np.tile(m0.neutral_q(), (len(uniq), 1))
     rms = None
     if not (init == "nominal" and m0.root != "floating"):
         dyn = Dynamics(models, trials=len(uniq), model_id=[k[0] for k in uniq], dtype="float64", device=device)

@@ -73,7 +73,7 @@ def estimate_scaling(generic: Model, static: MarkerData, markerset: str, mass: f
     if not pairs:
         raise ValueError(f"no scaling marker pairs for marker set {markerset!r}: known {sorted(SCALE_PAIRS)}")
     dyn = Dynamics(generic, trials=1, dtype="float64", device="cpu")
-    x0 = dyn.marker_positions(np.zeros((1, generic.n)))[0]
+    x0 = dyn.marker_positions(generic.neutral_q()[None])[0]
     ratios = {}
     for group, plist in pairs.items():
         r = []

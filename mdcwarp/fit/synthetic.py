@@ -1,4 +1,5 @@
-"""Synthetic tai chi ground truth ("cloud hands"): joint trajectories and their markers.
+"""Synthetic motions with a known joint trajectory, and their markers: tai chi ("cloud hands")
+and a range-of-motion sequence.
 
 The motion is defined as q_true(t) on a floating-root model: both arms sweep slow vertical
 ellipses in front of the body in anti-phase, the trunk and head turn toward the rising hand,
@@ -6,6 +7,13 @@ and the pelvis shifts the weight from leg to leg in a slight squat. Amplitudes r
 over the first ``ramp`` seconds so the motion starts from rest. Markers come from forward
 kinematics of the generating model at the capture rate; options add noise [mm], gaps and model
 mismatch (reconstruct with a model scaled differently from ``gen_model``).
+
+The range-of-motion sequence (``range_of_motion``) drives every joint through its anatomical
+range, one pose after another with smooth (minimum-jerk) transitions: T-pose, rotation at 90
+degrees of abduction, both arms overhead at 170 degrees, elbows, forearms and wrists at their
+ranges, a deep squat, trunk flexion of 90 degrees with a twist, head turns, hip abduction and
+rotation, and the body pitched 90 degrees forward (lying prone): the poses where chains of
+three hinges and a yaw-pitch-roll root were singular.
 """
 
 from __future__ import annotations
@@ -16,7 +24,7 @@ from ..data.markerdata import MarkerData
 from ..dynamics import Dynamics
 from ..model.human import Model, build_human
 
-__all__ = ["tai_chi_q", "tai_chi"]
+__all__ = ["tai_chi_q", "tai_chi", "ROM_POSES", "range_of_motion_q", "range_of_motion"]
 
 # dof: (offset [rad or m], amplitude of sin(phi), amplitude of cos(phi), amplitude of sin(2 phi))
 _PATTERN = {
@@ -57,21 +65,22 @@ _PATTERN = {
 
 
 def tai_chi_q(model: Model, t: np.ndarray, period: float = 8.0, ramp: float = 2.0) -> np.ndarray:
-    """(F, n) joint trajectory of the cloud-hands motion at times ``t`` [s] on ``model``.
+    """(F, nq) position state of the cloud-hands motion at times ``t`` [s] on ``model``.
 
-    Offsets (the held stance) are present from t = 0; the oscillating parts ramp in with a
-    smoothstep over ``ramp`` seconds. A fixed-root model simply ignores the pelvis coordinates.
+    The motion is defined on the anatomical coordinates (``model.coord_names``). Offsets (the
+    held stance) are present from t = 0; the oscillating parts ramp in with a smoothstep over
+    ``ramp`` seconds. A fixed-root model simply ignores the pelvis coordinates.
     """
     t = np.asarray(t, float)
     phi = 2 * np.pi * t / period
     u = np.clip(t / ramp, 0.0, 1.0) if ramp > 0 else np.ones_like(t)
     env = u * u * (3 - 2 * u)
-    q = np.zeros((t.size, model.n))
-    for i, name in enumerate(model.dof_names):
+    c = np.zeros((t.size, len(model.coord_names)))
+    for i, name in enumerate(model.coord_names):
         if name in _PATTERN:
             off, a_s, a_c, a_2 = _PATTERN[name]
-            q[:, i] = off + env * (a_s * np.sin(phi) + a_c * (np.cos(phi) - 1.0) + a_2 * np.sin(2 * phi))
-    return q
+            c[:, i] = off + env * (a_s * np.sin(phi) + a_c * (np.cos(phi) - 1.0) + a_2 * np.sin(2 * phi))
+    return model.q_from_coordinates(c)
 
 
 def tai_chi(
@@ -102,6 +111,14 @@ def tai_chi(
     F = int(round(duration * rate)) + 1
     t = np.arange(F) / rate
     q = tai_chi_q(model, t, period)
+    meta = dict(generator="tai_chi", period=period)
+    src = f"synthetic tai chi ({duration:g} s at {rate:g} Hz, noise {noise_mm:g} mm, {gaps} gaps, seed {seed})"
+    return _markers_of(model, q, rate, noise_mm, gaps, gap_length, seed, meta, src, device)
+
+
+def _markers_of(model, q, rate, noise_mm, gaps, gap_length, seed, meta, src, device) -> MarkerData:
+    """Markers of the position states q (F, nq) of ``model`` at ``rate`` [Hz], with noise and gaps."""
+    F = q.shape[0]
     dyn = Dynamics(model, trials=F, dtype="float64", device=device)
     xyz = dyn.marker_positions(q)
     rng = np.random.default_rng(seed)
@@ -112,7 +129,76 @@ def tai_chi(
         m = rng.integers(model.nmarkers)
         s = rng.integers(1, max(2, F - glen - 1))
         xyz[s:s + glen, m] = np.nan
-    meta = dict(generator="tai_chi", period=period, noise_mm=noise_mm, gaps=gaps, gap_length=gap_length, seed=seed,
-                gen_stature=model.stature, gen_mass=model.body_mass)
-    src = f"synthetic tai chi ({duration:g} s at {rate:g} Hz, noise {noise_mm:g} mm, {gaps} gaps, seed {seed})"
-    return MarkerData(list(model.marker_names), float(rate), xyz, src, q, list(model.dof_names), meta)
+    meta = dict(meta, noise_mm=noise_mm, gaps=gaps, gap_length=gap_length, seed=seed, gen_stature=model.stature,
+                gen_mass=model.body_mass)
+    return MarkerData(list(model.marker_names), float(rate), xyz, src, q, list(model.q_names), meta)
+
+
+def _both(name, r, l=None):
+    return {f"{name}_r": r, f"{name}_l": r if l is None else l}
+
+
+ROM_POSES: tuple[dict, ...] = (
+    {},  # anatomical pose
+    {**_both("shoulder_abduction", 90)},  # T-pose
+    {**_both("shoulder_abduction", 90), "shoulder_rotation_r": 70, "shoulder_rotation_l": -60},
+    {**_both("shoulder_abduction", 90), "shoulder_rotation_r": -60, "shoulder_rotation_l": 70},
+    {**_both("shoulder_flexion", 170)},  # both arms overhead
+    {**_both("shoulder_flexion", 90), **_both("elbow_flexion", 130), **_both("pronation", 80),
+     **_both("wrist_flexion", 70), **_both("wrist_deviation", 30)},
+    {**_both("shoulder_flexion", 60), **_both("elbow_flexion", 90), **_both("pronation", -80),
+     **_both("wrist_flexion", -60), **_both("wrist_deviation", -20), "shoulder_abduction_r": -30},
+    {**_both("hip_flexion", 110), **_both("knee_flexion", 130), **_both("ankle_dorsiflexion", -25),  # deep squat
+     "pelvis_tz": -0.45, "pelvis_pitch": 25, "lumbar_flexion": 20, **_both("shoulder_flexion", 90)},
+    {"pelvis_pitch": 40, **_both("hip_flexion", -40), "lumbar_flexion": 55, "lumbar_rotation": 35,  # trunk 90 deg, twist
+     "lumbar_bending": 15, **_both("shoulder_flexion", 45)},
+    {"neck_rotation": 70, "neck_flexion": 45, "neck_bending": 30, "lumbar_rotation": -30},  # head turns
+    {"neck_rotation": -70, "neck_flexion": -40, "neck_bending": -30, "lumbar_bending": -25},
+    {**_both("hip_abduction", 40), **_both("hip_rotation", 35), **_both("knee_flexion", 60),
+     **_both("ankle_inversion", 30), "shoulder_abduction_r": 150, "shoulder_abduction_l": 120},
+    {"pelvis_pitch": 90, "pelvis_tz": -0.6, **_both("shoulder_flexion", 160), "pelvis_yaw": 30},  # lying prone
+    {},
+)
+"""Key poses of ``range_of_motion``: anatomical coordinates [deg] (``pelvis_tz`` [m]), the rest 0."""
+
+
+def range_of_motion_q(model: Model, t: np.ndarray, duration: float) -> np.ndarray:
+    """(F, nq) position state of the range-of-motion sequence at times ``t`` [s]: ``ROM_POSES`` in
+    turn, ``duration`` [s] in all, each transition a minimum-jerk blend of the coordinates."""
+    t = np.asarray(t, float)
+    nc = len(model.coord_names)
+    idx = {n: i for i, n in enumerate(model.coord_names)}
+    keys = np.zeros((len(ROM_POSES), nc))
+    for k, pose in enumerate(ROM_POSES):
+        for name, val in pose.items():
+            if name in idx:
+                keys[k, idx[name]] = val if name.startswith("pelvis_t") else np.deg2rad(val)
+    seg = duration / (len(ROM_POSES) - 1)
+    u = np.clip(t / seg, 0.0, len(ROM_POSES) - 1 - 1e-12)
+    k = np.floor(u).astype(int)
+    s = u - k
+    s = s * s * s * (10 - 15 * s + 6 * s * s)  # minimum jerk: rest at every key pose
+    c = keys[k] + s[:, None] * (keys[k + 1] - keys[k])
+    return model.q_from_coordinates(c)
+
+
+def range_of_motion(
+    duration: float = 26.0,
+    rate: float = 60.0,
+    gen_model: Model | None = None,
+    noise_mm: float = 0.0,
+    gaps: int = 0,
+    gap_length: float = 0.3,
+    seed: int = 0,
+    device: str = "cpu",
+) -> MarkerData:
+    """Synthetic range-of-motion marker data with known joint trajectory (options as ``tai_chi``)."""
+    if duration <= 0 or rate <= 0:
+        raise ValueError(f"duration [s] and rate [Hz] must be positive, got {duration}, {rate}")
+    if noise_mm < 0:
+        raise ValueError(f"noise_mm must be >= 0, got {noise_mm}")
+    model = gen_model or build_human()
+    F = int(round(duration * rate)) + 1
+    q = range_of_motion_q(model, np.arange(F) / rate, duration)
+    src = f"synthetic range of motion ({duration:g} s at {rate:g} Hz, noise {noise_mm:g} mm, {gaps} gaps, seed {seed})"
+    return _markers_of(model, q, rate, noise_mm, gaps, gap_length, seed, dict(generator="rom"), src, device)

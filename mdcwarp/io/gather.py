@@ -52,8 +52,10 @@ def _rows(path: Path, t0: float) -> list[dict]:
                     job_params[k.lstrip("+~")] = float(v)
                 except ValueError:
                     job_params[k.lstrip("+~")] = v
-        q_err = None
-        if "q_true" in f:
+        q_err = None  # joint error: over the angles (schema 2) or, in files of schema 1, over q
+        if "angles_true" in f and "angles" in f:
+            q_err = f["angles"][()][:, sel] - f["angles_true"][()][:, sel]
+        elif "q_true" in f and str(f.attrs.get("schema_version", "1.0")).startswith("1."):
             q_err = f["q"][()][:, sel] - f["q_true"][()][:, sel]
         rows = []
         with warnings.catch_warnings():

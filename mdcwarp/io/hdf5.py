@@ -1,7 +1,9 @@
 """HDF5 results: one file a job, trial axis first, xarray-readable through dimension scales.
 
-Schema (``SCHEMA_VERSION``): dimensions ``trial``, ``time``, ``dof``, ``marker``, ``xyz``, ``level``
-are dimension-scale datasets (coordinates); every data variable attaches them, carries ``units``
+Schema (``SCHEMA_VERSION``): dimensions ``trial``, ``time``, ``qpos`` (position coordinates: ball
+joints as quaternions), ``dof`` (velocity coordinates), ``coordinate`` (anatomical angles),
+``marker``, ``xyz``, ``level`` are dimension-scale datasets (coordinates); every data variable
+attaches them, carries ``units``
 and ``long_name``; per-trial sweep parameters are 1-D variables on ``trial``; ``status`` is a
 string per trial. Root attributes: ``config_yaml``, ``schema_version``, ``complete``, package
 versions, run info. Files are written under a temporary name and renamed when complete, so a
@@ -20,15 +22,19 @@ from ..result import Result, frame_metrics
 
 __all__ = ["SCHEMA_VERSION", "write_result", "read_result", "read_trials", "VARIABLES", "FRAME_VARIABLES", "ResultWriter"]
 
-SCHEMA_VERSION = "1.0"
+SCHEMA_VERSION = "2.0"
+"""2.0: q over ``qpos`` (quaternions for ball joints), ``angles`` over ``coordinate``; 1.0 had q over ``dof``."""
 
 # name: (dims, units, description)
 VARIABLES = {
-    "q": (("trial", "time", "dof"), "rad | m", "reconstructed joint coordinates (slides in m, hinges in rad)"),
-    "qd": (("trial", "time", "dof"), "rad/s | m/s", "joint velocities"),
+    "q": (("trial", "time", "qpos"), "rad | m | 1", "reconstructed position state (slides in m, hinges in rad, "
+          "ball joints as unit quaternions w, x, y, z)"),
+    "angles": (("trial", "time", "coordinate"), "rad | m", "anatomical joint angles of q (slides in m)"),
+    "qd": (("trial", "time", "dof"), "rad/s | m/s", "joint velocities (ball joints: angular velocity, segment frame)"),
     "torque": (("trial", "time", "dof"), "N m | N", "joint torques (root coordinates: residual forces/moments)"),
     "dq": (("trial", "time", "dof"), "rad | m", "joint-error estimate Jbar_x Dx_x (eq. 14-17)"),
-    "q_true": (("trial", "time", "dof"), "rad | m", "ground-truth joint coordinates (synthetic data)"),
+    "q_true": (("trial", "time", "qpos"), "rad | m | 1", "ground-truth position state (synthetic data)"),
+    "angles_true": (("trial", "time", "coordinate"), "rad | m", "ground-truth anatomical angles (synthetic data)"),
     "marker_goal": (("trial", "time", "marker", "xyz"), "m", "desired marker positions (NaN where missing)"),
     "marker_tracked": (("trial", "time", "marker", "xyz"), "m", "model marker positions"),
     "marker_error": (("trial", "time", "marker"), "m", "distance between tracked and goal marker"),
@@ -52,7 +58,7 @@ def _versions() -> dict:
     return out
 
 
-FRAME_VARIABLES = ("q", "qd", "torque", "dq", "marker_goal", "marker_tracked", "marker_error", "level_error",
+FRAME_VARIABLES = ("q", "angles", "qd", "torque", "dq", "marker_goal", "marker_tracked", "marker_error", "level_error",
                    "level_cond", "dq_bound", "dq_max", "dq_min", "rank")
 """Variables with a time axis: written chunk by chunk while a run streams."""
 
@@ -60,24 +66,28 @@ FRAME_VARIABLES = ("q", "qd", "torque", "dq", "marker_goal", "marker_tracked", "
 class ResultWriter:
     """Write a results file frame chunk by frame chunk (memory stays bounded on long runs).
 
-    ``ResultWriter(path, T, time, dof_names, marker_names, n_levels, dtype)`` creates
+    ``ResultWriter(path, T, time, names, marker_names, n_levels, dtype)`` creates
     ``path.partial`` with every dataset at its full size; :meth:`write` fills frames [f0, f1) from
     a dict of arrays (trial axis first); :meth:`close` adds the per-trial variables and attributes,
     marks the file complete and renames it; on an exception the partial file is removed.
     """
 
-    def __init__(self, path: str, trials: int, time, dof_names, marker_names, n_levels: int, dtype=np.float32,
+    def __init__(self, path: str, trials: int, time, names: dict, marker_names, n_levels: int, dtype=np.float32,
                  compression: str = "gzip", chunk_frames: int = 256):
+        """``names``: {"qpos": q names, "dof": DoF names, "coordinate": angle names} (``Model``'s
+        q_names, dof_names, coord_names)."""
         self.path = os.fspath(path)
         self.tmp = f"{self.path}.partial"
-        T, F, n, M, L = int(trials), len(time), len(dof_names), len(marker_names), max(int(n_levels), 1)
+        T, F, M, L = int(trials), len(time), len(marker_names), max(int(n_levels), 1)
         self.f = h5py.File(self.tmp, "w")
         f = self.f
         str_t = h5py.string_dtype()
         scales = {
             "trial": np.arange(T, dtype=np.int64),
             "time": np.asarray(time, np.float64),
-            "dof": np.array(list(dof_names), dtype=object),
+            "qpos": np.array(list(names["qpos"]), dtype=object),
+            "dof": np.array(list(names["dof"]), dtype=object),
+            "coordinate": np.array(list(names["coordinate"]), dtype=object),
             "marker": np.array(list(marker_names), dtype=object),
             "xyz": np.array(["x", "y", "z"], dtype=object),
             "level": np.arange(1, L + 1, dtype=np.int64),
@@ -88,7 +98,8 @@ class ResultWriter:
         f["time"].attrs["units"] = "s"
         f["time"].attrs["long_name"] = "capture time"
         f["level"].attrs["long_name"] = "priority level (1 = highest)"
-        sizes = {"trial": T, "time": F, "dof": n, "marker": M, "xyz": 3, "level": L}
+        sizes = {"trial": T, "time": F, "qpos": len(names["qpos"]), "dof": len(names["dof"]),
+                 "coordinate": len(names["coordinate"]), "marker": M, "xyz": 3, "level": L}
         fdt = np.float32 if np.dtype(dtype) == np.float32 else np.float64
         for name in FRAME_VARIABLES:
             dims, units, desc = VARIABLES[name]
@@ -120,11 +131,13 @@ class ResultWriter:
         attributes from ``result`` (a :class:`mdcwarp.result.Result`; its frame arrays may be None)."""
         f = self.f
         str_t = h5py.string_dtype()
-        if getattr(result, "q_true", None) is not None:
-            dims, units, desc = VARIABLES["q_true"]
-            ds = f.create_dataset("q_true", data=np.asarray(result.q_true, np.float64),
-                                  chunks=(1, min(result.q_true.shape[1], 256), result.q_true.shape[2]), compression="gzip")
-            self._describe(ds, dims, units, desc)
+        for name in ("q_true", "angles_true"):
+            a = getattr(result, name, None)
+            if a is not None:
+                dims, units, desc = VARIABLES[name]
+                ds = f.create_dataset(name, data=np.asarray(a, np.float64), chunks=(1, min(a.shape[1], 256), a.shape[2]),
+                                      compression="gzip")
+                self._describe(ds, dims, units, desc)
         dims, units, desc = VARIABLES["controlled_level"]
         ds = f.create_dataset("controlled_level", data=np.asarray(result.controlled, np.int32))
         self._describe(ds, dims, units, desc)
@@ -168,9 +181,10 @@ class ResultWriter:
 
 def write_result(path: str, result, config_yaml: str = "", attrs: dict | None = None, compression: str = "gzip") -> str:
     """Write a :class:`mdcwarp.result.Result` held in memory to ``path`` (atomically). Returns the path."""
-    T, F, n = result.q.shape
-    w = ResultWriter(path, T, result.time, result.dof_names, result.marker_names, result.level_error.shape[2],
-                     result.q.dtype, compression)
+    T, F, _ = result.q.shape
+    names = {"qpos": result.q_names, "dof": result.dof_names, "coordinate": result.coord_names}
+    w = ResultWriter(path, T, result.time, names, result.marker_names, result.level_error.shape[2], result.q.dtype,
+                     compression)
     try:
         w.write(0, F, {k: getattr(result, k) for k in FRAME_VARIABLES})
         return w.close(result, config_yaml, attrs)
@@ -201,8 +215,10 @@ def read_trials(path: str, trial_objs, index):
 
     idx = list(index)
     with h5py.File(path, "r") as f:
-        get = {k: (f[k][idx] if k in f else None) for k in FRAME_VARIABLES + ("q_true",)}
+        get = {k: (f[k][idx] if k in f else None) for k in FRAME_VARIABLES + ("q_true", "angles_true")}
         dec = lambda a: [x.decode() if isinstance(x, bytes) else x for x in a]  # noqa: E731
+        names = {k: dec(f[k][()]) if k in f else [] for k in ("qpos", "coordinate")}
         return Result(time=f["time"][()], status=dec(f["status"][idx]), controlled=f["controlled_level"][idx],
                       dof_names=dec(f["dof"][()]), marker_names=dec(f["marker"][()]), trials=list(trial_objs),
-                      info={k[5:]: f.attrs[k] for k in f.attrs if k.startswith("info_")}, **get)
+                      info={k[5:]: f.attrs[k] for k in f.attrs if k.startswith("info_")}, q_names=names["qpos"],
+                      coord_names=names["coordinate"], **get)

@@ -1,9 +1,12 @@
 """The anthropometrically scaled human model (host side, float64 numpy arrays).
 
-A :class:`Model` is a kinematic tree of single-DoF *links*: each anatomical joint of
-:mod:`mdcwarp.model.skeleton` becomes a chain of 1-3 links sharing one origin; the last link of
-a chain carries the segment's mass. Shapes below use ``n`` = number of DoFs (32 with a fixed
-pelvis, 38 with a floating one), ``nseg`` = 15 segments, ``M`` = number of markers.
+A :class:`Model` is a kinematic tree of single-DoF *links* (velocity coordinates): a hinge or
+slide is one link; a ball joint is three links sharing one frame, their DoFs the angular
+velocity about the segment's x, y, z axes and their position one unit quaternion; the free
+root is three slides then a ball. The last link of a joint carries the segment's mass. Shapes
+below use ``n`` = number of DoFs (velocity state), ``nq`` = length of the position state (each
+ball adds one), ``nseg`` segments, ``M`` markers, ``nc`` anatomical coordinates, ``nb`` ball
+joints (the free root's rotation counts as one).
 
 Geometry and inertia follow de Leva (1996) scaled by stature and body mass, with optional
 per-segment length factors (``segment_scale``), so sweeps can vary limb lengths.
@@ -17,8 +20,9 @@ from importlib import resources
 import numpy as np
 import yaml
 
+from . import joints
 from .anthropometry import REFERENCE_MASS, REFERENCE_STATURE, deleva
-from .skeleton import HINGE, HUMAN_SEGMENTS, ROOT_FLOATING, SLIDE
+from .skeleton import BALL, HINGE, HUMAN_SEGMENTS, ROOT_FLOATING, SLIDE
 
 __all__ = ["Model", "MarkerSet", "build_human", "load_markerset", "SEGMENT_GROUPS", "PAPER_MARKERS"]
 
@@ -65,7 +69,17 @@ class Model:
 
     Attributes (``n`` DoFs, ``nseg`` segments, ``M`` markers):
         dof_names: (n,) DoF names.
-        dof_type: (n,) int, 0 hinge [rad], 1 slide [m].
+        dof_type: (n,) int, 0 hinge [rad], 1 slide [m], 2 ball (angular velocity component).
+        dof_qadr: (n,) int, index in q of the DoF's coordinate (ball: of its quaternion's w).
+        dof_jparent: (n,) int, link whose velocity turns this DoF's motion axis (Jdot): the
+            parent link, except inside a ball, whose axes turn with the segment (the ball's parent).
+        q_names: (nq,) names of the position coordinates.
+        coord_names, coord_lower, coord_upper: (nc,) anatomical coordinates and their ranges;
+            coord_qadr: (nc,) index in q (-1: a ball's rotation, see ball_coords).
+        ball_names, ball_qadr, ball_dof: (nb,) ball joints, quaternion address, first DoF;
+            ball_axes: (nb, 3, 3) the coordinate axes in order; ball_coords: (nb, 3) coordinate
+            indices; ball_long_axis: (nb, 3) the segment's long axis (swing-twist limits);
+            ball_swing: (nb,) [rad] swing cone (NaN: none); ball_twist: (nb, 2) [rad].
         dof_axis: (n, 3) unit axis in the link frame.
         dof_parent: (n,) int, parent link index (-1: world).
         dof_pos: (n, 3) [m] link origin in the parent link frame at q = 0.
@@ -87,6 +101,21 @@ class Model:
     dof_parent: np.ndarray
     dof_pos: np.ndarray
     dof_segment: np.ndarray
+    dof_qadr: np.ndarray
+    dof_jparent: np.ndarray
+    q_names: list[str]
+    coord_names: list[str]
+    coord_qadr: np.ndarray
+    coord_lower: np.ndarray
+    coord_upper: np.ndarray
+    ball_names: list[str]
+    ball_qadr: np.ndarray
+    ball_dof: np.ndarray
+    ball_axes: np.ndarray
+    ball_coords: np.ndarray
+    ball_long_axis: np.ndarray
+    ball_swing: np.ndarray
+    ball_twist: np.ndarray
     q_lower: np.ndarray
     q_upper: np.ndarray
     link_mass: np.ndarray
@@ -110,6 +139,11 @@ class Model:
     def n(self) -> int:
         """Number of DoFs."""
         return len(self.dof_names)
+
+    @property
+    def nq(self) -> int:
+        """Length of the position state q (a ball joint holds a quaternion: nq = n + number of balls)."""
+        return len(self.q_names)
 
     @property
     def nmarkers(self) -> int:
@@ -136,12 +170,43 @@ class Model:
 
     @property
     def root_dofs(self) -> np.ndarray:
-        """(n,) bool: the six floating-root coordinates (all False for a fixed root)."""
+        """(n,) bool: the six floating-root DoFs (all False for a fixed root)."""
         return np.array([s == 0 and self.root == "floating" for s in self.dof_segment])
 
+    @property
+    def root_q(self) -> np.ndarray:
+        """(nq,) bool: the seven floating-root position coordinates (position [m], quaternion)."""
+        out = np.zeros(self.nq, bool)
+        if self.root == "floating":
+            out[:7] = True
+        return out
+
     def neutral_q(self) -> np.ndarray:
-        """(n,) zero pose: upright, feet on the ground plane z = 0 (the root's offset holds the hip height)."""
-        return np.zeros(self.n)
+        """(nq,) zero pose: upright, feet on the ground plane z = 0, identity quaternions."""
+        return joints.neutral_q(self)
+
+    def q_from_coordinates(self, c) -> np.ndarray:
+        """(..., nq) from anatomical coordinates (..., ncoord), see :mod:`.joints`."""
+        return joints.q_from_coordinates(self, c)
+
+    def coordinates(self, q) -> np.ndarray:
+        """(..., ncoord) anatomical coordinates of q (..., nq), see :mod:`.joints`."""
+        return joints.coordinates(self, q)
+
+    def integrate(self, q, v, dt: float = 1.0) -> np.ndarray:
+        """q (..., nq) advanced by velocity v (..., n) over dt [s] (quaternions on the sphere)."""
+        return joints.integrate(self, q, v, dt)
+
+    def difference(self, q1, q0) -> np.ndarray:
+        """(..., n) velocity taking q0 to q1 in unit time."""
+        return joints.difference(self, q1, q0)
+
+    def coord_index(self, names) -> np.ndarray:
+        lookup = {m: i for i, m in enumerate(self.coord_names)}
+        missing = [m for m in names if m not in lookup]
+        if missing:
+            raise ValueError(f"unknown coordinate(s) {missing}: the model has {self.coord_names}")
+        return np.array([lookup[m] for m in names], dtype=np.int32)
 
     def with_markers(self, markerset: MarkerSet) -> Model:
         """A copy carrying ``markerset`` (placed and scaled for this model)."""
@@ -267,38 +332,103 @@ def build_human(
     L, origin, ankle_h = _segment_frames(stature, sex, scale)
     hip_height = L["thigh_r"] + L["shank_r"] + ankle_h
 
-    names, typ, axis, parent, pos, segid, lo, hi = [], [], [], [], [], [], [], []
+    names, typ, axis, parent, pos, segid, lo, hi, qadr, jpar = [], [], [], [], [], [], [], [], [], []
     mass_l, com_l, inert_l = [], [], []
     seg_link, seg_parent, seg_len = [], [], []
+    qnames = []
+    cnames, cqadr, clo, chi = [], [], [], []
+    balls = dict(names=[], qadr=[], dof=[], axes=[], coords=[], swing=[], twist=[], long_axis=[])
     seg_index = {}
     base = np.array([0.0, 0.0, hip_height])  # pelvis origin (mid hip joint centres) in the zero pose
+
+    def add_dof(name, kind, ax, plink, o, si, lower, upper, qa, jp):
+        names.append(name)
+        typ.append(kind)
+        axis.append(np.asarray(ax, float))
+        parent.append(plink)
+        pos.append(np.asarray(o, float))
+        segid.append(si)
+        lo.append(lower)
+        hi.append(upper)
+        qadr.append(qa)
+        jpar.append(jp)
+        for lst in (mass_l, com_l, inert_l):
+            lst.append(None)
+        return len(names) - 1
+
+    def add_ball(joint, rot, plink, o, si, long_axis):
+        """Three BALL DoFs (angular velocity about the segment's x, y, z) on one quaternion."""
+        qa = len(qnames)
+        prefix = joint.name if joint.kind == "ball" else "pelvis"
+        qnames.extend(f"{prefix}_q{c}" for c in "wxyz")
+        first = len(names)
+        link = plink
+        for k, c in enumerate("xyz"):
+            link = add_dof(f"{prefix}_r{c}", BALL, np.eye(3)[k],
+                           link, o if k == 0 else np.zeros(3), si, -np.inf, np.inf, qa, plink)
+        balls["names"].append(joint.name)
+        balls["qadr"].append(qa)
+        balls["dof"].append(first)
+        balls["axes"].append(np.array([d.axis for d in rot], float))
+        idx = []
+        for d in rot:
+            idx.append(len(cnames))
+            cnames.append(d.name)
+            cqadr.append(-1)
+            clo.append(d.lower)
+            chi.append(d.upper)
+        balls["coords"].append(idx)
+        balls["long_axis"].append(long_axis)
+        balls["swing"].append(joint.swing)
+        balls["twist"].append(joint.twist)
+        return link
+
     for si, seg in enumerate(HUMAN_SEGMENTS):
         seg_index[seg.name] = si
         if seg.parent is None:
             joint = ROOT_FLOATING if root == "floating" else None
-            plink, o = -1, base.copy()
+            plink = -1
+            o = np.zeros(3) if root == "floating" else base.copy()  # the free joint's position is absolute
         else:
             joint = seg.joint
             plink = int(seg_link[seg_index[seg.parent]])
-            o = origin[seg.name] + (base if plink < 0 else 0.0)  # a fixed pelvis is the world frame shifted to `base`
-        m, c, I = _segment_inertia(seg.name, L, ankle_h, sex, mass)
-        for k, d in enumerate(joint.dofs if joint is not None else ()):
-            names.append(d.name)
-            typ.append(SLIDE if d.kind == SLIDE else HINGE)
-            axis.append(np.asarray(d.axis, float))
-            parent.append(plink)
-            pos.append(o if k == 0 else np.zeros(3))
-            segid.append(si)
-            lo.append(d.lower)
-            hi.append(d.upper)
-            last = k == len(joint.dofs) - 1
-            mass_l.append(m if last else 0.0)
-            com_l.append(c if last else np.zeros(3))
-            inert_l.append(I if last else np.zeros((3, 3)))
-            plink = len(names) - 1
+            o = origin[seg.name] + (base if plink < 0 else 0.0)  # a fixed pelvis is the world shifted to `base`
+        long_axis = (1.0, 0.0, 0.0) if seg.name.startswith("foot") else (0.0, 0.0, 1.0)
+        if joint is not None and joint.kind == "ball":
+            plink = add_ball(joint, joint.dofs, plink, o, si, long_axis)
+        elif joint is not None and joint.kind == "free":
+            for k, d in enumerate(joint.dofs[:3]):
+                qa = len(qnames)
+                qnames.append(d.name)
+                cnames.append(d.name)
+                cqadr.append(qa)
+                clo.append(d.lower)
+                chi.append(d.upper)
+                plink = add_dof(d.name, SLIDE, d.axis, plink, o if k == 0 else np.zeros(3), si, d.lower, d.upper, qa,
+                                plink)
+            plink = add_ball(joint, joint.dofs[3:], plink, np.zeros(3), si, long_axis)
+        elif joint is not None:
+            for k, d in enumerate(joint.dofs):
+                qa = len(qnames)
+                qnames.append(d.name)
+                cnames.append(d.name)
+                cqadr.append(qa)
+                clo.append(d.lower)
+                chi.append(d.upper)
+                plink = add_dof(d.name, SLIDE if d.kind == SLIDE else HINGE, d.axis, plink, o if k == 0 else np.zeros(3),
+                                si, d.lower, d.upper, qa, plink)
+        if joint is not None:  # the segment's mass sits on the last DoF of its joint
+            m, c, I = _segment_inertia(seg.name, L, ankle_h, sex, mass)
+            mass_l[-1], com_l[-1], inert_l[-1] = m, c, I
         seg_link.append(plink)  # -1: the segment is the (fixed) base
         seg_parent.append(-1 if seg.parent is None else seg_index[seg.parent])
         seg_len.append(L[seg.name])
+    for k in range(len(names)):
+        if mass_l[k] is None:
+            mass_l[k], com_l[k], inert_l[k] = 0.0, np.zeros(3), np.zeros((3, 3))
+    nb = len(balls["names"])
+    swing = np.array([np.nan if x is None else x for x in balls["swing"]], float)
+    twist = np.array([(np.nan, np.nan) if x is None else x for x in balls["twist"]], float).reshape(nb, 2)
     model = Model(
         dof_names=names,
         dof_type=np.array(typ, np.int32),
@@ -306,6 +436,21 @@ def build_human(
         dof_parent=np.array(parent, np.int32),
         dof_pos=np.array(pos),
         dof_segment=np.array(segid, np.int32),
+        dof_qadr=np.array(qadr, np.int32),
+        dof_jparent=np.array(jpar, np.int32),
+        q_names=qnames,
+        coord_names=cnames,
+        coord_qadr=np.array(cqadr, np.int32),
+        coord_lower=np.array(clo),
+        coord_upper=np.array(chi),
+        ball_names=balls["names"],
+        ball_qadr=np.array(balls["qadr"], np.int32).reshape(nb),
+        ball_dof=np.array(balls["dof"], np.int32).reshape(nb),
+        ball_axes=np.array(balls["axes"], float).reshape(nb, 3, 3),
+        ball_coords=np.array(balls["coords"], np.int32).reshape(nb, 3),
+        ball_long_axis=np.array(balls["long_axis"], float).reshape(nb, 3),
+        ball_swing=swing,
+        ball_twist=twist,
         q_lower=np.array(lo),
         q_upper=np.array(hi),
         link_mass=np.array(mass_l),

@@ -1,8 +1,15 @@
 """Export a :class:`~mdcwarp.model.human.Model` as MJCF, so MuJoCo can load (and view) it.
 
-The export maps one segment to one MuJoCo body carrying its chain of hinge/slide joints in
-order, the segment's inertial, capsule geoms for viewing (massless, no contacts) and one site
-per marker. MuJoCo's ``qpos`` then has the same order and meaning as the model's ``q``.
+The export maps one segment to one MuJoCo body carrying its joints in order (hinges and slides
+as such, a ball joint as MuJoCo's ``ball``, the floating root as MuJoCo's ``freejoint``), the
+segment's inertial, capsule geoms for viewing (massless, no contacts) and one site per marker.
+MuJoCo's ``qpos`` and ``qvel`` then have the same order and meaning as the model's ``q`` and
+``qd`` (quaternions w, x, y, z; a ball's velocity in the segment frame; the free joint's linear
+velocity in the world frame).
+
+Joint ranges are written for reference but not enforced (``limited="false"``) unless
+``limits=True``: the project's dynamics have no limit forces, and MuJoCo's would make the two
+simulations part as soon as a range is reached. A ball joint's range is its swing cone.
 """
 
 from __future__ import annotations
@@ -10,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .human import Model
-from .skeleton import SLIDE
+from .skeleton import BALL, SLIDE
 
 __all__ = ["to_mjcf"]
 
@@ -19,8 +26,9 @@ def _v(x) -> str:
     return " ".join(f"{float(v):.17g}" for v in np.ravel(x))
 
 
-def to_mjcf(model: Model, gravity: float = 9.81, timestep: float = 0.001) -> str:
-    """Return the MJCF XML text of ``model`` (SI units, z up, gravity ``gravity`` [m/s^2])."""
+def to_mjcf(model: Model, gravity: float = 9.81, timestep: float = 0.001, limits: bool = False) -> str:
+    """Return the MJCF XML text of ``model`` (SI units, z up, gravity ``gravity`` [m/s^2]);
+    ``limits``: let MuJoCo enforce the joint ranges (off: written with ``limited="false"``)."""
     n = model.n
     seg_dofs: dict[int, list[int]] = {}
     for i in range(n):
@@ -57,11 +65,25 @@ def to_mjcf(model: Model, gravity: float = 9.81, timestep: float = 0.001) -> str
             if model.segment_link[parent_seg] < 0:
                 pos = pos - base  # the fixed base body sits at `base`
         lines.append(f'{pad}<body name="{model.segment_names[si]}" pos="{_v(pos)}">')
+        limited = "true" if limits else "false"
+        balls = {int(d): b for b, d in enumerate(model.ball_dof)}
+        if si == base_seg and model.root == "floating":
+            lines.append(f'{pad}  <freejoint name="root"/>')
         for i in dofs:
+            if si == base_seg and model.root == "floating":
+                continue
+            if model.dof_type[i] == BALL:
+                if i in balls:
+                    b = balls[i]
+                    rng = ""
+                    if np.isfinite(model.ball_swing[b]):
+                        rng = f' range="0 {model.ball_swing[b]:.17g}" limited="{limited}"'
+                    lines.append(f'{pad}  <joint name="{model.ball_names[b]}" type="ball"{rng}/>')
+                continue
             kind = "slide" if model.dof_type[i] == SLIDE else "hinge"
             rng = ""
             if np.isfinite(model.q_lower[i]) and np.isfinite(model.q_upper[i]):
-                rng = f' range="{model.q_lower[i]:.17g} {model.q_upper[i]:.17g}"'
+                rng = f' range="{model.q_lower[i]:.17g} {model.q_upper[i]:.17g}" limited="{limited}"'
             lines.append(f'{pad}  <joint name="{model.dof_names[i]}" type="{kind}" axis="{_v(model.dof_axis[i])}"{rng}/>')
         link = int(model.segment_link[si])
         if link >= 0:

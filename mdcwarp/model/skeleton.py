@@ -4,10 +4,21 @@ World and zero-pose segment frames: x forward, y left, z up (right-handed), SI u
 At q = 0 the model stands upright in the anatomical pose (arms hanging, palms forward) and
 every segment frame is aligned with the world; a segment's origin is its proximal joint centre.
 
-Each anatomical joint is a chain of single-axis DoFs applied in the order listed (as MuJoCo
-applies several joints of one body): the segment's orientation is
-``R_parent · R(axis_1, q_1) · R(axis_2, q_2) ...``. Axis signs are chosen so that the anatomical
-names read positive on both sides (flexion, abduction, internal rotation, pronation, ...).
+Each anatomical joint lists its *coordinates*: single-axis rotations (or slides) applied in the
+order listed, so that the segment's orientation is ``R_parent · R(axis_1, c_1) · R(axis_2, c_2) ...``.
+Axis signs are chosen so that the anatomical names read positive on both sides (flexion,
+abduction, internal rotation, pronation, ...). How the joint is simulated is its ``kind``:
+
+- ``"ball"``: three rotational DoFs as one spherical joint, its orientation a unit quaternion in
+  the position state and its angular velocity (segment frame) in the velocity state. No
+  orientation is singular; the coordinates are only how angles are reported and limited.
+  Used where three rotations meet: glenohumeral, hip, lumbar, neck.
+- ``"hinges"``: each coordinate is its own DoF, applied in turn inside one body (as MuJoCo applies
+  several joints of one body). Used for one axis (knee) and for two perpendicular axes
+  (elbow flexion then pronation, wrist, ankle, sternoclavicular): the second axis is turned by the
+  first about a perpendicular axis, so the two never align and the pair has no singular pose.
+- ``"free"``: the floating root, three slides along the world axes (absolute position [m]) and a
+  ball (MuJoCo's free joint: world linear velocity, segment-frame angular velocity).
 """
 
 from __future__ import annotations
@@ -16,10 +27,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DofSpec", "JointSpec", "SegmentSpec", "HUMAN_SEGMENTS", "HINGE", "SLIDE"]
+__all__ = ["DofSpec", "JointSpec", "SegmentSpec", "HUMAN_SEGMENTS", "HINGE", "SLIDE", "BALL", "JOINT_KINDS"]
 
 HINGE = 0
 SLIDE = 1
+BALL = 2  # one of the three DoFs of a ball joint: angular velocity about a segment-frame axis
+
+JOINT_KINDS = ("hinges", "ball", "free")
 
 X = (1.0, 0.0, 0.0)
 Y = (0.0, 1.0, 0.0)
@@ -43,10 +57,26 @@ class DofSpec:
 
 @dataclass(frozen=True)
 class JointSpec:
-    """An anatomical joint: a short chain of DoFs between a segment and its parent."""
+    """An anatomical joint between a segment and its parent: its coordinates in order, and how it
+    is simulated (``kind``, see the module docstring). For a ball joint the coordinates are three
+    rotations whose limits are the anatomical ranges; ``swing`` [rad] bounds the angle between the
+    segment's long axis and its rest direction, ``twist`` [rad] the rotation about it (both None:
+    from the coordinate ranges)."""
 
     name: str
     dofs: tuple[DofSpec, ...]
+    kind: str = "hinges"
+    swing: float | None = None
+    twist: tuple[float, float] | None = None
+
+    def __post_init__(self):
+        if self.kind not in JOINT_KINDS:
+            raise ValueError(f"joint {self.name!r}: kind {self.kind!r} is not one of {JOINT_KINDS}")
+        rot = [d for d in self.dofs if d.kind == HINGE]
+        if self.kind == "ball" and (len(self.dofs) != 3 or len(rot) != 3):
+            raise ValueError(f"ball joint {self.name!r} needs three rotational coordinates")
+        if self.kind == "free" and (len(self.dofs) != 6 or len(rot) != 3):
+            raise ValueError(f"free joint {self.name!r} needs three slides then three rotations")
 
 
 @dataclass(frozen=True)
@@ -80,7 +110,7 @@ def _arm(side: str) -> list[SegmentSpec]:
             _d(f"shoulder_flexion_{s}", NY, -90, 180),
             _d(f"shoulder_abduction_{s}", lat, -45, 180),
             _d(f"shoulder_rotation_{s}", rot, -90, 90),
-        )), s),
+        ), "ball"), s),
         SegmentSpec(f"forearm_{s}", f"upper_arm_{s}", JointSpec(f"elbow_{s}", (
             _d(f"elbow_flexion_{s}", NY, -5, 150),
             _d(f"pronation_{s}", rot, -90, 90),  # +-90 deg about the anatomical pose (see the note above)
@@ -102,7 +132,7 @@ def _leg(side: str) -> list[SegmentSpec]:
             _d(f"hip_flexion_{s}", NY, -30, 120),
             _d(f"hip_abduction_{s}", lat, -30, 50),
             _d(f"hip_rotation_{s}", rot, -40, 40),
-        )), s),
+        ), "ball"), s),
         SegmentSpec(f"shank_{s}", f"thigh_{s}", JointSpec(f"knee_{s}", (
             _d(f"knee_flexion_{s}", Y, -5, 140),
         )), s),
@@ -120,7 +150,7 @@ ROOT_FLOATING = JointSpec("root", (
     DofSpec("pelvis_yaw", Z, -INF, INF),
     DofSpec("pelvis_pitch", Y, -INF, INF),
     DofSpec("pelvis_roll", X, -INF, INF),
-))
+), "free")
 
 HUMAN_SEGMENTS: tuple[SegmentSpec, ...] = tuple(
     [
@@ -129,12 +159,12 @@ HUMAN_SEGMENTS: tuple[SegmentSpec, ...] = tuple(
             _d("lumbar_flexion", Y, -30, 70),
             _d("lumbar_bending", X, -30, 30),
             _d("lumbar_rotation", Z, -40, 40),
-        ))),
+        ), "ball")),
         SegmentSpec("head", "torso", JointSpec("neck", (
             _d("neck_flexion", Y, -50, 60),
             _d("neck_bending", X, -40, 40),
             _d("neck_rotation", Z, -70, 70),
-        ))),
+        ), "ball")),
     ]
     + _arm("r") + _arm("l") + _leg("r") + _leg("l")
 )

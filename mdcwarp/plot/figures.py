@@ -41,10 +41,10 @@ def plot_joint_angles(result, trial: int = 0):
         for row, base in enumerate(ARM_DOFS):
             ax = axes[row, col]
             name = f"{base}_{side}"
-            i = result.dof_names.index(name)
-            ax.plot(t, np.rad2deg(result.q[trial, :, i]), lw=1.4, label="reconstructed")
-            if result.q_true is not None:
-                ax.plot(t, np.rad2deg(result.q_true[trial, :, i]), "k--", lw=0.9, label="ground truth")
+            i = result.coord_names.index(name)
+            ax.plot(t, np.rad2deg(result.angles[trial, :, i]), lw=1.4, label="reconstructed")
+            if result.angles_true is not None:
+                ax.plot(t, np.rad2deg(result.angles_true[trial, :, i]), "k--", lw=0.9, label="ground truth")
             ax.set_ylabel(f"{base.replace('_', ' ')}\n[deg]", fontsize=8)
             ax.tick_params(labelsize=7)
             ax.grid(alpha=0.3)

@@ -40,7 +40,7 @@ def upload_tasks(S, packed: dict, model: Model, ctrl: ControllerSettings, nomina
         setattr(tk, name, wp.array(packed[name].astype(nd), dtype=s, device=device))
     mask = np.ones(n) if nominal == "initial" else (~model.root_dofs).astype(float)
     tk.post_mask = wp.array(mask.astype(nd), dtype=s, device=device)
-    tk.q_nominal = wp.array(np.zeros((1, n), nd), dtype=s, device=device)
+    tk.q_nominal = wp.array(model.neutral_q()[None].astype(nd), dtype=s, device=device)
     tk.vmax, tk.sr_eps, tk.sr_damp = s(ctrl.vmax), s(ctrl.sr_eps), s(ctrl.sr_damp)
     tk.post_metric = int(POSTURE_METRICS[ctrl.posture_metric])
     tk.jl_on, tk.jl_margin, tk.jl_kp, tk.jl_kv = int(ctrl.joint_limits), s(ctrl.jl_margin), s(ctrl.jl_kp), s(ctrl.jl_kv)
@@ -102,11 +102,12 @@ def upload_goals(S, data: Sequence, data_id: np.ndarray, marker_names: list, cut
     return g, valid.astype(bool), coef[:, 0, :, 0, :]
 
 
-def alloc_record(S, T: int, C: int, n: int, M: int, L: int, device: str, pad: int):
+def alloc_record(S, T: int, C: int, n: int, nq: int, M: int, L: int, device: str, pad: int):
     """``Record`` ring of C frames for T trials (L levels at least 1)."""
     s = S.scalar
     rec = S.Record()
-    for name in ("q", "qd", "torque", "dq"):
+    rec.q = alloc((T, C, nq), s, device, pad=pad)
+    for name in ("qd", "torque", "dq"):
         setattr(rec, name, alloc((T, C, n), s, device, pad=pad))
     rec.x = alloc((T, C, M), S.vec3, device, pad=pad)
     rec.goal = alloc((T, C, M), S.vec3, device, pad=pad)
@@ -127,9 +128,9 @@ def make_params(S, dt: float, spf: int, settle_steps: int, qd_limit: float):
     return prm
 
 
-def alloc_state(S, T: int, n: int, model_id: np.ndarray, device: str, pad: int):
+def alloc_state(S, T: int, n: int, nq: int, model_id: np.ndarray, device: str, pad: int):
     st = S.State()
-    st.q = alloc((T, n), S.scalar, device, pad=pad)
+    st.q = alloc((T, nq), S.scalar, device, pad=pad)
     st.qd = alloc((T, n), S.scalar, device, pad=pad)
     st.step = wp.zeros(T, dtype=wp.int32, device=device)
     st.status = wp.zeros(T, dtype=wp.int32, device=device)

@@ -33,6 +33,7 @@ from ..control.kernels import (
 )
 from ..dynamics import kernels as DK
 from ..dynamics.algorithms import dynamics_terms
+from ..dynamics.joints import integrate_positions
 from ..dynamics.markers import marker_kinematics, marker_position
 from ..types import STATUS_DIVERGED, STATUS_OK, structs
 
@@ -127,7 +128,7 @@ def advance(mdl: Any, t: int, st: Any, w: Any, c: Any, prm: Any, torque: wp.arra
     else:
         for i in range(n):
             st.qd[t, i] = st.qd[t, i] + prm.dt * qdd[i]
-            st.q[t, i] = st.q[t, i] + prm.dt * st.qd[t, i]
+        integrate_positions(mdl, st.q[t], st.qd[t], prm.dt)
         st.step[t] = st.step[t] + 1
 
 
@@ -138,8 +139,9 @@ def record(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: A
     goal markers (NaN where the goal is missing), rank (``unwhiten``: the build's tree solve)."""
     n = mdl.n
     rec.bound[t, slot] = error_estimate(mdl, t, w, c, unwhiten)
-    for i in range(n):
+    for i in range(mdl.nq):
         rec.q[t, slot, i] = st.q[t, i]
+    for i in range(n):
         rec.qd[t, slot, i] = st.qd[t, i]
         rec.torque[t, slot, i] = torque[i]
         rec.dq[t, slot, i] = c.dq[t, i]

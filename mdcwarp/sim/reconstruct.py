@@ -125,9 +125,10 @@ class Reconstruction:
         self.goals, self.goal_valid, self._first_goals = allocate.upload_goals(
             S, self.data, data_id, m0.marker_names, self.sim.cutoff_hz, self.sim.max_gap, dev)
         self.C = min(self.sim.chunk, F)
-        self.rec = allocate.alloc_record(S, T, self.C, n, M, self.L, dev, pad)
+        self.nq = m0.nq
+        self.rec = allocate.alloc_record(S, T, self.C, n, m0.nq, M, self.L, dev, pad)
         self.prm = allocate.make_params(S, self.dt, self.spf, self.settle_steps, self.sim.qd_limit)
-        self.state = allocate.alloc_state(S, T, n, [tr.model for tr in self.trials], dev, pad)
+        self.state = allocate.alloc_state(S, T, n, m0.nq, [tr.model for tr in self.trials], dev, pad)
         self.reset()
 
     @property
@@ -143,7 +144,7 @@ class Reconstruction:
         return self.plan.split
 
     def initial_q(self) -> np.ndarray:
-        """(T, n) start posture (see ``SimSettings.init``), shared by trials with the same start."""
+        """(T, nq) start posture (see ``SimSettings.init``), shared by trials with the same start."""
         q, rms = start_postures(self.models, self.trials, self._first_goals, self.goal_valid[:, 0], self.sim.init,
                                 self.device, log)
         if rms is not None:
@@ -155,7 +156,7 @@ class Reconstruction:
         posture task is the start posture (``SimSettings.nominal == 'initial'``) or the zero pose."""
         q0 = self.initial_q() if q0 is None else np.asarray(q0, float)
         self.q_start = q0
-        nominal = q0 if self.sim.nominal == "initial" else np.zeros_like(q0)
+        nominal = q0 if self.sim.nominal == "initial" else np.broadcast_to(self.models[0].neutral_q(), q0.shape)
         self.tasks.q_nominal = wp.array(nominal.astype(self.dtype), dtype=self.scalar, device=self.device)
         self.state.q.assign(q0.astype(self.dtype))
         self.state.qd.zero_()
@@ -174,7 +175,8 @@ class Reconstruction:
         out = None
         if keep:
             out = dict(
-                q=np.full((T, F, n), np.nan, dt), qd=np.full((T, F, n), np.nan, dt),
+                q=np.full((T, F, self.nq), np.nan, dt), qd=np.full((T, F, n), np.nan, dt),
+                angles=np.full((T, F, len(self.models[0].coord_names)), np.nan, dt),
                 torque=np.full((T, F, n), np.nan, dt), dq=np.full((T, F, n), np.nan, dt),
                 marker_tracked=np.full((T, F, M, 3), np.nan, dt), marker_goal=np.full((T, F, M, 3), np.nan, dt),
                 level_error=np.full((T, F, L), np.nan, dt), level_cond=np.full((T, F, L), np.nan, dt),
@@ -198,6 +200,9 @@ class Reconstruction:
                 if out is not None:
                     out[key][:, f0:f1] = a
                 chunk[key] = a
+            chunk["angles"] = self.models[0].coordinates(chunk["q"].astype(np.float64)).astype(dt)
+            if out is not None:
+                out["angles"][:, f0:f1] = chunk["angles"]
             if sink is not None:
                 sink(f0, f1, chunk)
             if progress:
@@ -216,6 +221,7 @@ class Reconstruction:
         derived = {"marker_error": None, "dq_max": None, "dq_min": None}
         if out is None:
             out = {key: None for _, key in allocate.RECORD_FIELDS}
+            out["angles"] = None
         else:
             derived = frame_metrics(out["marker_tracked"], out["marker_goal"], out["dq"])
         controlled = np.zeros((self.T, self.M), np.int32)
@@ -233,7 +239,8 @@ class Reconstruction:
                     seconds_per_trial_step=wall / (steps * self.T), realtime_factor=(F - 1) / self.data[0].rate / wall)
         return Result(time=np.arange(F) / self.data[0].rate, status=status, controlled=controlled,
                       dof_names=list(m0.dof_names), marker_names=list(m0.marker_names), trials=self.trials,
-                      q_true=q_true, info=info, **out, **derived)
+                      q_true=q_true, info=info, q_names=list(m0.q_names), coord_names=list(m0.coord_names),
+                      angles_true=None if q_true is None else m0.coordinates(q_true), **out, **derived)
 
     def advance(self, nsteps: int) -> None:
         """``nsteps`` control steps the way :meth:`run` takes them (recording included): one fused
@@ -268,7 +275,7 @@ class Reconstruction:
                 wp.launch(kern, dim=self.T, inputs=args, device=self.device, block_dim=block_dim)
 
     def evaluate_controller(self, q, qd, time: float, posture: bool = True):
-        """One controller evaluation at state (q, qd) (T, n) and data time [s], without stepping.
+        """One controller evaluation at state q (T, nq), qd (T, n) and data time [s], without stepping.
         Returns (qdd (T, n), torque (T, n)) as float64 numpy arrays."""
         self.state.q.assign(np.asarray(q, self.dtype))
         self.state.qd.assign(np.asarray(qd, self.dtype))
