@@ -103,10 +103,7 @@ def tai_chi(
         gaps: number of gaps to cut (each in a random marker, NaN for ``gap_length`` seconds).
         seed: random seed for noise and gaps.
     """
-    if duration <= 0 or rate <= 0:
-        raise ValueError(f"duration [s] and rate [Hz] must be positive, got {duration}, {rate}")
-    if noise_mm < 0:
-        raise ValueError(f"noise_mm must be >= 0, got {noise_mm}")
+    _check(duration, rate, noise_mm)
     model = gen_model or build_human()
     F = int(round(duration * rate)) + 1
     t = np.arange(F) / rate
@@ -114,6 +111,13 @@ def tai_chi(
     meta = dict(generator="tai_chi", period=period)
     src = f"synthetic tai chi ({duration:g} s at {rate:g} Hz, noise {noise_mm:g} mm, {gaps} gaps, seed {seed})"
     return _markers_of(model, q, rate, noise_mm, gaps, gap_length, seed, meta, src, device)
+
+
+def _check(duration, rate, noise_mm):
+    if duration <= 0 or rate <= 0:
+        raise ValueError(f"duration [s] and rate [Hz] must be positive, got {duration}, {rate}")
+    if noise_mm < 0:
+        raise ValueError(f"noise_mm must be >= 0, got {noise_mm}")
 
 
 def _markers_of(model, q, rate, noise_mm, gaps, gap_length, seed, meta, src, device) -> MarkerData:
@@ -193,10 +197,7 @@ def range_of_motion(
     device: str = "cpu",
 ) -> MarkerData:
     """Synthetic range-of-motion marker data with known joint trajectory (options as ``tai_chi``)."""
-    if duration <= 0 or rate <= 0:
-        raise ValueError(f"duration [s] and rate [Hz] must be positive, got {duration}, {rate}")
-    if noise_mm < 0:
-        raise ValueError(f"noise_mm must be >= 0, got {noise_mm}")
+    _check(duration, rate, noise_mm)
     model = gen_model or build_human()
     F = int(round(duration * rate)) + 1
     q = range_of_motion_q(model, np.arange(F) / rate, duration)

@@ -155,18 +155,15 @@ class Model:
 
     def marker_index(self, labels) -> np.ndarray:
         """Indices of marker ``labels``; raises ValueError naming any unknown label."""
-        lookup = {m: i for i, m in enumerate(self.marker_names)}
-        missing = [m for m in labels if m not in lookup]
-        if missing:
-            raise ValueError(f"unknown marker(s) {missing}: the model's marker set has {self.marker_names}")
-        return np.array([lookup[m] for m in labels], dtype=np.int32)
+        return _index(labels, self.marker_names, "marker(s)")
 
     def dof_index(self, names) -> np.ndarray:
-        lookup = {m: i for i, m in enumerate(self.dof_names)}
-        missing = [m for m in names if m not in lookup]
-        if missing:
-            raise ValueError(f"unknown DoF(s) {missing}: the model has {self.dof_names}")
-        return np.array([lookup[m] for m in names], dtype=np.int32)
+        """Indices of DoF (velocity coordinate) ``names``."""
+        return _index(names, self.dof_names, "DoF(s)")
+
+    def coord_index(self, names) -> np.ndarray:
+        """Indices of anatomical coordinate ``names``."""
+        return _index(names, self.coord_names, "coordinate(s)")
 
     @property
     def root_dofs(self) -> np.ndarray:
@@ -201,16 +198,17 @@ class Model:
         """(..., n) velocity taking q0 to q1 in unit time."""
         return joints.difference(self, q1, q0)
 
-    def coord_index(self, names) -> np.ndarray:
-        lookup = {m: i for i, m in enumerate(self.coord_names)}
-        missing = [m for m in names if m not in lookup]
-        if missing:
-            raise ValueError(f"unknown coordinate(s) {missing}: the model has {self.coord_names}")
-        return np.array([lookup[m] for m in names], dtype=np.int32)
-
     def with_markers(self, markerset: MarkerSet) -> Model:
         """A copy carrying ``markerset`` (placed and scaled for this model)."""
         return _place_markers(self, markerset)
+
+
+def _index(names, known: list[str], what: str) -> np.ndarray:
+    lookup = {m: i for i, m in enumerate(known)}
+    missing = [m for m in names if m not in lookup]
+    if missing:
+        raise ValueError(f"unknown {what} {missing}: the model has {known}")
+    return np.array([lookup[m] for m in names], dtype=np.int32)
 
 
 def _segment_frames(H: float, sex: str, scale: dict[str, float]):
@@ -356,6 +354,15 @@ def build_human(
             lst.append(None)
         return len(names) - 1
 
+    def add_coordinate(d):
+        """A hinge or slide coordinate: its own entry in q; returns its index there."""
+        qnames.append(d.name)
+        cnames.append(d.name)
+        cqadr.append(len(qnames) - 1)
+        clo.append(d.lower)
+        chi.append(d.upper)
+        return len(qnames) - 1
+
     def add_ball(joint, rot, plink, o, si, long_axis):
         """Three BALL DoFs (angular velocity about the segment's x, y, z) on one quaternion."""
         qa = len(qnames)
@@ -398,23 +405,13 @@ def build_human(
             plink = add_ball(joint, joint.dofs, plink, o, si, long_axis)
         elif joint is not None and joint.kind == "free":
             for k, d in enumerate(joint.dofs[:3]):
-                qa = len(qnames)
-                qnames.append(d.name)
-                cnames.append(d.name)
-                cqadr.append(qa)
-                clo.append(d.lower)
-                chi.append(d.upper)
+                qa = add_coordinate(d)
                 plink = add_dof(d.name, SLIDE, d.axis, plink, o if k == 0 else np.zeros(3), si, d.lower, d.upper, qa,
                                 plink)
             plink = add_ball(joint, joint.dofs[3:], plink, np.zeros(3), si, long_axis)
         elif joint is not None:
             for k, d in enumerate(joint.dofs):
-                qa = len(qnames)
-                qnames.append(d.name)
-                cnames.append(d.name)
-                cqadr.append(qa)
-                clo.append(d.lower)
-                chi.append(d.upper)
+                qa = add_coordinate(d)
                 plink = add_dof(d.name, SLIDE if d.kind == SLIDE else HINGE, d.axis, plink, o if k == 0 else np.zeros(3),
                                 si, d.lower, d.upper, qa, plink)
         if joint is not None:  # the segment's mass sits on the last DoF of its joint
