@@ -75,6 +75,13 @@ def _structs(scalar):
         # velocities (links with markers, parents other than of the next link), 0 elsewhere
         body: wp.array(dtype=wp.int32)  # (n,) 1 where the link has mass (any variant) or is such a
         # parent: its own spatial force and inertia are stored; 0: massless, they are zero
+        ball_dof: wp.array(dtype=wp.int32)  # (nb,) first DoF of each ball joint (the free root's rotation included)
+        ball_axes: wp.array(dtype=mat33)  # (nb,) columns: the ball's coordinate axes in order (segment frame),
+        # the last turned round where the three are left-handed (see ball_flip)
+        ball_flip: wp.array(dtype=scalar)  # (nb,) -1 where the last axis was turned round (its angle with it), else 1
+        ball_lower: wp.array(dtype=vec3)  # (nb,) [rad] lower bounds of the ball's coordinates (clipped to finite)
+        ball_upper: wp.array(dtype=vec3)  # (nb,) [rad]
+        nball: int  # nb (the arrays hold at least one entry)
         gravity: vec3  # [m/s^2], e.g. (0, 0, -9.81)
         n: int  # DoFs (= links: one DoF per link), the length of the velocity state
         nq: int  # length of the position state (each ball joint holds 4 numbers for its 3 DoFs)

@@ -154,3 +154,37 @@ def test_single_task_tracks_smooth_trajectory(device, dtype):
     e = res.marker_error[0, res.time >= 0.5, model.marker_names.index("LWRA")]
     assert res.status == ["ok"]
     assert e.max() < 1e-4
+
+
+@pytest.mark.parametrize("name,deg", [("hip_abduction_r", 60.0), ("hip_flexion_r", -45.0), ("hip_rotation_r", 55.0),
+                                      ("shoulder_flexion_l", -70.0), ("lumbar_rotation", -50.0)])
+def test_range_task_holds_ball_coordinates(setup, name, deg):
+    """A ball's coordinate beyond its range (hip abduction 60 deg, range to 50) gets exactly
+    c_dd* = jl_kp (bound - c) - jl_kv c_d from the top level, with the coordinate's row dc/dω
+    checked here by finite differences of Model.coordinates along each of the ball's DoFs;
+    coordinates inside their range less the margin get no row (their acceleration is the
+    marker levels' alone: the same as with the range task off)."""
+    model, data, q, qd = setup
+    rng = np.random.default_rng(11)
+    c = rng.uniform(-0.2, 0.2, len(model.coord_names))
+    k = model.coord_names.index(name)
+    c[k] = np.deg2rad(deg)
+    q2 = model.q_from_coordinates(c)[None]
+    on, _ = _evaluate(model, data, [[L2]], q2, qd, joint_limits=True, jl_kp=100.0, jl_kv=10.0, jl_margin=0.02)
+    b = next(b for b in range(len(model.ball_names)) if k in model.ball_coords[b])
+    d = model.ball_dof[b]
+    h = 1e-6
+    row = np.zeros(model.n)
+    for j in range(3):
+        e = np.zeros(model.n)
+        e[d + j] = h
+        row[d + j] = (model.coordinates(model.integrate(q2[0], e))[k] - model.coordinates(model.integrate(q2[0], -e))[k]) / (2 * h)
+    beyond_upper = c[k] > model.coord_upper[k]
+    target = model.coord_upper[k] - 0.02 if beyond_upper else model.coord_lower[k] + 0.02
+    expect = 100.0 * (target - c[k]) - 10.0 * row @ qd[0]
+    assert abs(row @ on[0] - expect) < 1e-5 * abs(expect)
+    assert (row @ on[0] < -5.0) if beyond_upper else (row @ on[0] > 5.0)  # pushed back inside
+    inside = model.q_from_coordinates(np.clip(c, model.coord_lower + 0.05, model.coord_upper - 0.05))[None]
+    a, _ = _evaluate(model, data, [[L2]], inside, qd, joint_limits=True, jl_kp=100.0, jl_kv=10.0, jl_margin=0.02)
+    b0, _ = _evaluate(model, data, [[L2]], inside, qd, joint_limits=False)
+    np.testing.assert_allclose(a, b0, rtol=1e-10, atol=1e-10)

@@ -147,3 +147,24 @@ def test_mjcf_loads_in_mujoco():
         assert not mm.jnt_limited.any()  # ranges written, not enforced (the project's dynamics have none)
         assert mujoco.MjModel.from_xml_string(to_mjcf(m, limits=True)).jnt_limited.sum() == len(hinges)
         assert sum(mm.body_mass[1:]) == pytest.approx(m.total_mass if root == "floating" else m.total_mass + 1.0)
+
+
+def test_range_of_motion_stays_inside_the_anatomical_ranges():
+    """data=rom drives the joints to their ranges, not beyond: every anatomical coordinate of
+    the generated trajectory lies inside its range (pelvis translation and rotation are free),
+    except a ball's outer two within 10 degrees of its sequence's gimbal pose (the T-pose for
+    the shoulders), where only their sum is defined."""
+    from mdcwarp.fit import range_of_motion_q
+
+    m = build_human()
+    c = m.coordinates(range_of_motion_q(m, np.arange(0.0, 26.0, 0.05), 26.0))
+    ok = (c >= m.coord_lower - 1e-9) & (c <= m.coord_upper + 1e-9)
+    for b in range(len(m.ball_names)):
+        i0, i1, i2 = m.ball_coords[b]
+        gimbal = np.abs(np.cos(c[:, i1])) < np.sin(np.deg2rad(10.0))
+        ok[gimbal, i0] = ok[gimbal, i2] = True
+    assert ok.all(), [m.coord_names[j] for j in np.flatnonzero(~ok.all(0))]
+    span = c.max(0) - c.min(0)
+    moved = [n for n, s in zip(m.coord_names, span) if s > np.deg2rad(30.0)]
+    assert {"shoulder_abduction_r", "shoulder_flexion_l", "hip_flexion_r", "knee_flexion_l", "lumbar_flexion",
+            "neck_rotation", "pronation_r", "pelvis_pitch"} <= set(moved)

@@ -50,7 +50,7 @@ import warp as wp
 from .. import native
 from .._warp import per_scalar
 from ..dynamics.factor import whiten_row1
-from ..dynamics.joints import dof_difference
+from ..dynamics.joints import ball_coordinates, dof_difference
 from ..types import BALL, POSTURE_JOINT, structs
 from . import linalg
 from .linalg import GENERIC_LOOPS, dot_rows, jacobi_eigvals
@@ -293,45 +293,90 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
 
 
 @wp.func
+def range_target(value: Any, rate: Any, lo: Any, hi: Any, margin: Any):
+    """The bound ``value`` is held at (``margin`` inside it) when the coordinate is beyond it, or
+    within the margin and heading for it; else ``value`` itself (no row: an inequality, motion
+    inside the range is untouched)."""
+    target = value
+    if value < lo + margin and (rate < type(rate)(0.0) or value < lo):
+        target = lo + margin
+    if value > hi - margin and (rate > type(rate)(0.0) or value > hi):
+        target = hi - margin
+    return target
+
+
+@wp.func
+def range_row(mdl: Any, t: int, c: Any, Lt: Any, Jr: Any, r: int, leaf: int, acc: Any, dot_sup: wp.Function):
+    """Finish range row r, whose joint-space entries lie on the path of DoF ``leaf``, asking for
+    the coordinate acceleration ``acc``: whiten it, add its path to the support and scale it to
+    unit norm (its target with it), so that the level's relative rank cut-off and damping treat
+    a light hand's row and a heavy thigh's alike."""
+    whiten_row1(mdl, Lt, leaf, Jr, r)
+    plo, phi = add_path(mdl, t, c, leaf)
+    c.rlo[t, r] = plo
+    c.rhi[t, r] = phi
+    nrm2 = dot_sup(Jr[r], Jr[r], c.sup[t], 0, c.nsup[t])
+    s = type(acc)(1.0) / wp.sqrt(wp.max(nrm2, type(acc)(1e-30)))
+    for kk in range(plo, phi):
+        j = c.sup[t, kk]
+        Jr[r, j] = Jr[r, j] * s
+    c.eacc[t, r] = acc * s - dot_sup(Jr[r], c.z[t], c.sup[t], 0, c.nsup[t])
+    c.epos[t, r] = type(acc)(0.0)
+    c.rn[t, r] = dot_sup(Jr[r], Jr[r], c.sup[t], 0, c.nsup[t])
+
+
+@wp.func
 def joint_limit_level(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any),
                       w: Any, c: Any, tasks: Any, jacobi_tol: Any, dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
                       cho_solve: wp.Function, gram_rhs: wp.Function):
-    """Top level: joints inside ``jl_margin`` of a limit get a row pushing them back out
-    (qdd_i* = jl_kp (limit - q_i) - jl_kv qd_i). Loops and solves: the build's, as in
-    ``resolve_level``."""
+    """Top level, the anatomical ranges as inequalities: a coordinate beyond a bound, or within
+    ``jl_margin`` of it and heading for it, gets a row braking it onto the bound less the margin
+    (c_dd* = jl_kp (bound - c) - jl_kv c_d); elsewhere it has no row, so motion inside the
+    range is untouched. Hinges and slides
+    are their own coordinate; a ball's three coordinates (its sequence of axes) come from its
+    quaternion, their rows from ball_coordinates; near the sequence's gimbal pose
+    (|c2| > 75 degrees) the outer two are left free (undefined there), the middle one is kept.
+    Loops and solves: the build's, as in ``resolve_level``."""
     zero = type(tasks.sr_eps)(0.0)
     n = mdl.n
     R = c.Jr.shape[1]
     Lt = w.L[t]
     Jr = c.Jr[t]
+    qt = q[t]
     r = int(0)
     for i in range(n):
         if mdl.jtype[i] == BALL:  # a ball's orientation has no interval per DoF
             continue
-        lo = mdl.q_lower[i] + tasks.jl_margin
-        hi = mdl.q_upper[i] - tasks.jl_margin
-        qi = q[t, mdl.qadr[i]]
-        target = qi
-        if qi < lo:
-            target = lo
-        if qi > hi:
-            target = hi
+        qi = qt[mdl.qadr[i]]
+        target = range_target(qi, qd[t, i], mdl.q_lower[i], mdl.q_upper[i], tasks.jl_margin)
         if target != qi and r < R:
             for k in range(n):
                 Jr[r, k] = zero
             Jr[r, i] = type(tasks.sr_eps)(1.0)
-            whiten_row1(mdl, Lt, i, Jr, r)
-            plo, phi = add_path(mdl, t, c, i)
-            c.rlo[t, r] = plo
-            c.rhi[t, r] = phi
-            c.eacc[t, r] = tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i] - dot_sup(Jr[r], c.z[t], c.sup[t], 0, c.nsup[t])
-            c.epos[t, r] = zero
-            c.rn[t, r] = dot_sup(Jr[r], Jr[r], c.sup[t], 0, c.nsup[t])
+            range_row(mdl, t, c, Lt, Jr, r, i, tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i], dot_sup)
             r += 1
+    for b in range(mdl.nball):
+        d = mdl.ball_dof[b]
+        cv, rows, cb = ball_coordinates(mdl, b, qt)
+        lo = mdl.ball_lower[b]
+        hi = mdl.ball_upper[b]
+        for k in range(3):
+            if k != 1 and cb < type(cb)(0.25):
+                continue
+            rate = zero
+            for j in range(3):
+                rate += rows[k, j] * qd[t, d + j]
+            target = range_target(cv[k], rate, lo[k], hi[k], tasks.jl_margin)
+            if target != cv[k] and r < R:
+                for j in range(n):
+                    Jr[r, j] = zero
+                for j in range(3):
+                    Jr[r, d + j] = rows[k, j]
+                range_row(mdl, t, c, Lt, Jr, r, d + 2, tasks.jl_kp * (target - cv[k]) - tasks.jl_kv * rate, dot_sup)
+                r += 1
     if r > 0:
         resolve_level(mdl, t, r, c, tasks, 0, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve,
                       gram_rhs)
-
 
 
 @wp.func
@@ -397,7 +442,8 @@ def posture(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any
 
 
 FUNCTIONS = tuple(getattr(linalg, n) for n in linalg.__all__ if n != "GENERIC_LOOPS") + (
-    add_path, begin, servo, finish, error_estimate, project_off_basis, resolve_level, joint_limit_level, posture)
+    add_path, begin, servo, finish, error_estimate, project_off_basis, resolve_level, range_target, range_row, joint_limit_level,
+    posture)
 """Every controller function (``get`` returns them with the build's loops and solves)."""
 
 JACOBI_TOL = {wp.float32: 1e-13, wp.float64: 1e-28}

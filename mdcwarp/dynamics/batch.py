@@ -97,6 +97,25 @@ def upload_models(ns, models: Sequence[Model], device: str, gravity: float = 9.8
         (np.stack([m.link_inertia for m in models]) != 0).any(axis=(0, 2, 3))
     body = branch | massive.astype(np.int32)
     mdl.body = wp.array(body, dtype=wp.int32, device=device)
+    nb = len(ref.ball_names)
+    P = np.zeros((max(nb, 1), 3, 3))
+    flip = np.ones(max(nb, 1))
+    for b in range(nb):
+        P[b] = ref.ball_axes[b].T
+        if np.linalg.det(P[b]) < 0:
+            P[b, :, 2] *= -1.0
+            flip[b] = -1.0
+    lo = np.zeros((max(nb, 1), 3))
+    hi = np.zeros((max(nb, 1), 3))
+    if nb:
+        lo[:nb] = np.clip(ref.coord_lower[ref.ball_coords], -big, big)
+        hi[:nb] = np.clip(ref.coord_upper[ref.ball_coords], -big, big)
+    mdl.ball_dof = wp.array(np.resize(ref.ball_dof.astype(np.int32), max(nb, 1)), dtype=wp.int32, device=device)
+    mdl.ball_axes = wp.array(P.astype(nd), dtype=ns.mat33, device=device)
+    mdl.ball_flip = wp.array(flip.astype(nd), dtype=s, device=device)
+    mdl.ball_lower = wp.array(lo.astype(nd), dtype=ns.vec3, device=device)
+    mdl.ball_upper = wp.array(hi.astype(nd), dtype=ns.vec3, device=device)
+    mdl.nball = nb
     mdl.gravity = ns.vec3(0.0, 0.0, -float(gravity))
     mdl.n = ref.n
     mdl.nq = ref.nq

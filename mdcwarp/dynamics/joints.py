@@ -14,7 +14,8 @@ import warp as wp
 
 from ..types import BALL
 
-__all__ = ["quat_rotation", "quat_mul", "quat_exp_step", "ball_first", "integrate_positions", "dof_difference"]
+__all__ = ["quat_rotation", "quat_mul", "quat_exp_step", "ball_first", "integrate_positions", "dof_difference",
+           "ball_coordinates"]
 
 
 @wp.func
@@ -99,3 +100,55 @@ def dof_difference(mdl: Any, i: int, q1: Any, q0: Any):
             k = type(d)(2.0) * wp.atan2(s, r[0]) / s
         d = k * r[1 + mdl.jsub[i]]
     return d
+
+
+@wp.func
+def wrap_angle(a: Any):
+    """a wrapped into [-pi, pi)."""
+    pi = type(a)(3.141592653589793)
+    return a - type(a)(2.0) * pi * wp.floor((a + pi) / (type(a)(2.0) * pi))
+
+
+@wp.func
+def ball_coordinates(mdl: Any, b: int, qt: Any):
+    """Anatomical coordinates (c1, c2, c3) [rad] of ball b (its intrinsic sequence of coordinate
+    axes, ``mdl.ball_axes``), the 3 x 3 matrix whose row k is dc_k / dω (ω in the segment frame,
+    the ball's three DoFs), and cos(c2): the rows grow as 1 / cos(c2) toward the sequence's
+    gimbal pose, where c1 and c3 stop being defined. Of the orientation's two triples, (c1, c2,
+    c3) and (c1 + pi, pi - c2, c3 + pi), the one nearer the ball's ranges (``ball_lower``,
+    ``ball_upper``) is returned, as ``mdcwarp.model.joints.coordinates`` reports it."""
+    one = type(mdl.ball_flip).dtype(1.0)
+    a = mdl.qadr[mdl.ball_dof[b]]
+    R = quat_rotation(qt[a], qt[a + 1], qt[a + 2], qt[a + 3])
+    P = mdl.ball_axes[b]
+    Rp = wp.transpose(P) * R * P  # in the basis of the axes: Rx(c1) Ry(c2) Rz(c3)
+    c1 = wp.atan2(-Rp[1, 2], Rp[2, 2])
+    s2 = wp.clamp(Rp[0, 2], -one, one)
+    c2 = wp.asin(s2)
+    c3 = wp.atan2(-Rp[0, 1], Rp[0, 0])
+    cb = wp.cos(c2)
+    sc = wp.sin(c3)
+    cc = wp.cos(c3)
+    inv = one / wp.max(cb, type(cb)(1e-6))
+    zero = one - one
+    f = mdl.ball_flip[b]
+    # rates of the coordinates from the angular velocity in the axes' basis
+    M = wp.matrix(cc * inv, -sc * inv, zero,
+                  sc, cc, zero,
+                  -f * s2 * cc * inv, f * s2 * sc * inv, f, shape=(3, 3))
+    rows = M * wp.transpose(P)
+    c = wp.vector(c1, c2, f * c3)
+    pi = type(cb)(3.141592653589793)
+    alt = wp.vector(wrap_angle(c1 + pi), wrap_angle(pi - c2), wrap_angle(f * c3 + pi))
+    lo = mdl.ball_lower[b]
+    hi = mdl.ball_upper[b]
+    v0 = zero
+    v1 = zero
+    for k in range(3):
+        v0 += wp.max(lo[k] - c[k], zero) + wp.max(c[k] - hi[k], zero)
+        v1 += wp.max(lo[k] - alt[k], zero) + wp.max(alt[k] - hi[k], zero)
+    if v1 < v0:  # the other triple: c2 runs the other way, c1 and c3 the same
+        c = alt
+        rows = wp.matrix(rows[0, 0], rows[0, 1], rows[0, 2], -rows[1, 0], -rows[1, 1], -rows[1, 2],
+                         rows[2, 0], rows[2, 1], rows[2, 2], shape=(3, 3))
+    return c, rows, cb

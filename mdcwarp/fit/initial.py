@@ -12,7 +12,7 @@ import numpy as np
 
 from ..dynamics.batch import Dynamics
 from ..model.joints import quat_axis_angle
-from ..model.skeleton import BALL
+from ..model.skeleton import BALL, FIT_RANGE
 
 __all__ = ["least_squares_posture", "rigid_yaw_start", "start_postures"]
 
@@ -62,6 +62,10 @@ def _bounded(dyn, tgt, w3, q0, iters, prior, recentre: int = 3):
     hi_q = np.full(model.nq, np.inf)
     lo_q[model.dof_qadr[lin]] = model.q_lower[lin]
     hi_q[model.dof_qadr[lin]] = model.q_upper[lin]
+    for name, (lo_deg, hi_deg) in FIT_RANGE.items():  # narrower where the full range has a second branch
+        if name in model.dof_names:
+            a = model.dof_qadr[model.dof_names.index(name)]
+            lo_q[a], hi_q[a] = max(lo_q[a], np.deg2rad(lo_deg)), min(hi_q[a], np.deg2rad(hi_deg))
     span = np.where(np.isfinite(hi_q - lo_q), hi_q - lo_q, 1.0)
     q = np.array(q0, float)
     q = np.where(np.isfinite(lo_q), np.maximum(q, lo_q + 1e-6 * span), q)

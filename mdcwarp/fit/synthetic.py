@@ -145,16 +145,16 @@ def _both(name, r, l=None):
 ROM_POSES: tuple[dict, ...] = (
     {},  # anatomical pose
     {**_both("shoulder_abduction", 90)},  # T-pose
-    {**_both("shoulder_abduction", 90), "shoulder_rotation_r": 70, "shoulder_rotation_l": -60},
-    {**_both("shoulder_abduction", 90), "shoulder_rotation_r": -60, "shoulder_rotation_l": 70},
+    {**_both("shoulder_abduction", 90), "shoulder_rotation_r": 65, "shoulder_rotation_l": -60},
+    {**_both("shoulder_abduction", 90), "shoulder_rotation_r": -60, "shoulder_rotation_l": 65},
     {**_both("shoulder_flexion", 170)},  # both arms overhead
-    {**_both("shoulder_flexion", 90), **_both("elbow_flexion", 130), **_both("pronation", 80),
+    {**_both("shoulder_flexion", 90), **_both("elbow_flexion", 130), **_both("pronation", 160),
      **_both("wrist_flexion", 70), **_both("wrist_deviation", 30)},
-    {**_both("shoulder_flexion", 60), **_both("elbow_flexion", 90), **_both("pronation", -80),
+    {**_both("shoulder_flexion", 60), **_both("elbow_flexion", 90), **_both("pronation", 0),
      **_both("wrist_flexion", -60), **_both("wrist_deviation", -20), "shoulder_abduction_r": -30},
     {**_both("hip_flexion", 110), **_both("knee_flexion", 130), **_both("ankle_dorsiflexion", -25),  # deep squat
      "pelvis_tz": -0.45, "pelvis_pitch": 25, "lumbar_flexion": 20, **_both("shoulder_flexion", 90)},
-    {"pelvis_pitch": 40, **_both("hip_flexion", -40), "lumbar_flexion": 55, "lumbar_rotation": 35,  # trunk 90 deg, twist
+    {"pelvis_pitch": 40, **_both("hip_flexion", -25), "lumbar_flexion": 55, "lumbar_rotation": 35,  # trunk 90 deg, twist
      "lumbar_bending": 15, **_both("shoulder_flexion", 45)},
     {"neck_rotation": 70, "neck_flexion": 45, "neck_bending": 30, "lumbar_rotation": -30},  # head turns
     {"neck_rotation": -70, "neck_flexion": -40, "neck_bending": -30, "lumbar_bending": -25},

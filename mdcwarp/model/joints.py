@@ -12,7 +12,7 @@ import numpy as np
 
 __all__ = ["quat_mul", "quat_conj", "quat_exp", "quat_log", "quat_to_matrix", "quat_from_matrix",
            "quat_axis_angle", "euler_to_quat", "matrix_to_euler", "integrate", "difference", "neutral_q",
-           "q_from_coordinates", "coordinates", "swing_twist"]
+           "q_from_coordinates", "coordinates", "swing_twist", "ball_branches", "range_violation"]
 
 
 def quat_mul(a, b):
@@ -182,16 +182,39 @@ def q_from_coordinates(model, c) -> np.ndarray:
     return q
 
 
+def _wrap(a):
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def range_violation(c, lo, hi):
+    """Sum over the last axis of how far c lies outside [lo, hi] (0 inside)."""
+    return (np.maximum(lo - c, 0.0) + np.maximum(c - hi, 0.0)).sum(-1)
+
+
+def ball_branches(c):
+    """The two coordinate triples of one orientation: c and (c1 + pi, pi - c2, c3 + pi), wrapped."""
+    alt = _wrap(c + np.array([np.pi, 0.0, np.pi]))
+    alt[..., 1] = _wrap(np.pi - c[..., 1])
+    return c, alt
+
+
 def coordinates(model, q) -> np.ndarray:
     """Anatomical coordinates (..., ncoord) [rad | m] of q (..., nq): the inverse of
-    q_from_coordinates (ball joints decomposed into their coordinate sequence)."""
+    q_from_coordinates. A ball's orientation has two coordinate triples, (c1, c2, c3) and
+    (c1 + pi, pi - c2, c3 + pi); the one nearer its ranges is reported (the other where it is
+    strictly nearer: a shoulder abducted beyond 90 degrees reads as such, not as flexion 180
+    with abduction below 90 and rotation 180)."""
     q = np.asarray(q, float)
     c = np.zeros(q.shape[:-1] + (len(model.coord_names),))
     direct = model.coord_qadr >= 0
     c[..., direct] = q[..., model.coord_qadr[direct]]
     for b in range(len(model.ball_names)):
         a = model.ball_qadr[b]
-        c[..., model.ball_coords[b]] = matrix_to_euler(quat_to_matrix(q[..., a:a + 4]), model.ball_axes[b])
+        idx = model.ball_coords[b]
+        c0, c1 = ball_branches(matrix_to_euler(quat_to_matrix(q[..., a:a + 4]), model.ball_axes[b]))
+        lo, hi = model.coord_lower[idx], model.coord_upper[idx]
+        use_alt = range_violation(c1, lo, hi) < range_violation(c0, lo, hi)
+        c[..., idx] = np.where(use_alt[..., None], c1, c0)
     if model.root == "floating":
         c[..., 2] -= model.root_height
     return c

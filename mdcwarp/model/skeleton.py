@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DofSpec", "JointSpec", "SegmentSpec", "HUMAN_SEGMENTS", "HINGE", "SLIDE", "BALL", "JOINT_KINDS"]
+__all__ = ["DofSpec", "JointSpec", "SegmentSpec", "HUMAN_SEGMENTS", "HINGE", "SLIDE", "BALL", "JOINT_KINDS", "FIT_RANGE"]
 
 HINGE = 0
 SLIDE = 1
@@ -93,11 +93,23 @@ def _d(name, axis, lo, hi):
     return DofSpec(name, axis, float(np.deg2rad(lo)), float(np.deg2rad(hi)))
 
 
-# Note on the forearm: anatomically pronation spans about 0-170 deg from the supinated anatomical
-# pose. The model keeps +-90 deg: with the wider range the start-up/registration fits of the
-# Hamner running data landed on the flipped (pronated by 180 deg) wrist-marker branch and the IK
-# baseline, which enforces limits, lost the wrist (65 mm RMS instead of 20 mm). Joint limits only
-# act in IK, in the bounded start-up fit and in the optional joint-limit task.
+# Ranges [deg] are the adult averages of the American Academy of Orthopaedic Surgeons (AAOS,
+# "Joint Motion: Method of Measuring and Recording", 1965; tabulated in Greene & Heckman, "The
+# Clinical Measurement of Joint Motion", AAOS 1994), mapped onto these coordinates, except where
+# FullBodyModel_Hamner2010_v2_0.osim gives the coordinate (elbow 0-150, wrist deviation -25..35,
+# knee hyperextension 10): shoulder flexion 180 / extension 60, abduction 180 (adduction 45
+# across the body), wrist flexion 80 / extension 70,
+# internal 70 / external rotation 90; forearm pronation and supination 80 each about thumb-up,
+# which is 90 deg from this model's supinated zero pose (so pronation -10..170); hip flexion 120
+# / extension 30, abduction 45 / adduction 30, rotation 45 each way; knee flexion 135; ankle
+# dorsiflexion 20 / plantarflexion 50, inversion 35 / eversion 15 (+10 each for the model's
+# foot frame); thoracolumbar flexion 80 / extension 25, lateral bending 35, rotation 45; cervical
+# flexion and extension 45, lateral bending 45, rotation 60 (+10 for the head-neck segment).
+# Ranges act in the range task (``ControllerSettings.joint_limits``), in IK and in the bounded
+# start-up fit; the fit keeps the forearm within +-90 deg of the zero pose (``FIT_RANGE``): over
+# the full range it can land on the wrist-marker branch pronated by 180 deg.
+FIT_RANGE = {"pronation_r": (-90.0, 90.0), "pronation_l": (-90.0, 90.0)}
+"""Narrower ranges [deg] the start-up least-squares fits use for these coordinates."""
 
 
 def _arm(side: str) -> list[SegmentSpec]:
@@ -107,13 +119,13 @@ def _arm(side: str) -> list[SegmentSpec]:
     dev = NX if s == "r" else X  # radial deviation
     return [
         SegmentSpec(f"upper_arm_{s}", "torso", JointSpec(f"shoulder_{s}", (
-            _d(f"shoulder_flexion_{s}", NY, -90, 180),
+            _d(f"shoulder_flexion_{s}", NY, -60, 180),
             _d(f"shoulder_abduction_{s}", lat, -45, 180),
-            _d(f"shoulder_rotation_{s}", rot, -90, 90),
+            _d(f"shoulder_rotation_{s}", rot, -90, 70),
         ), "ball"), s),
         SegmentSpec(f"forearm_{s}", f"upper_arm_{s}", JointSpec(f"elbow_{s}", (
-            _d(f"elbow_flexion_{s}", NY, -5, 150),
-            _d(f"pronation_{s}", rot, -90, 90),  # +-90 deg about the anatomical pose (see the note above)
+            _d(f"elbow_flexion_{s}", NY, 0, 150),
+            _d(f"pronation_{s}", rot, -10, 170),
         )), s),
         SegmentSpec(f"hand_{s}", f"forearm_{s}", JointSpec(f"wrist_{s}", (
             _d(f"wrist_flexion_{s}", NY, -70, 80),
@@ -130,15 +142,15 @@ def _leg(side: str) -> list[SegmentSpec]:
     return [
         SegmentSpec(f"thigh_{s}", "pelvis", JointSpec(f"hip_{s}", (
             _d(f"hip_flexion_{s}", NY, -30, 120),
-            _d(f"hip_abduction_{s}", lat, -30, 50),
-            _d(f"hip_rotation_{s}", rot, -40, 40),
+            _d(f"hip_abduction_{s}", lat, -30, 45),
+            _d(f"hip_rotation_{s}", rot, -45, 45),
         ), "ball"), s),
         SegmentSpec(f"shank_{s}", f"thigh_{s}", JointSpec(f"knee_{s}", (
-            _d(f"knee_flexion_{s}", Y, -5, 140),
+            _d(f"knee_flexion_{s}", Y, -10, 135),
         )), s),
         SegmentSpec(f"foot_{s}", f"shank_{s}", JointSpec(f"ankle_{s}", (
-            _d(f"ankle_dorsiflexion_{s}", NY, -50, 30),
-            _d(f"ankle_inversion_{s}", inv, -25, 35),
+            _d(f"ankle_dorsiflexion_{s}", NY, -60, 30),
+            _d(f"ankle_inversion_{s}", inv, -25, 45),
         )), s),
     ]
 
@@ -156,13 +168,13 @@ HUMAN_SEGMENTS: tuple[SegmentSpec, ...] = tuple(
     [
         SegmentSpec("pelvis", None, None),
         SegmentSpec("torso", "pelvis", JointSpec("lumbar", (
-            _d("lumbar_flexion", Y, -30, 70),
-            _d("lumbar_bending", X, -30, 30),
-            _d("lumbar_rotation", Z, -40, 40),
+            _d("lumbar_flexion", Y, -25, 80),
+            _d("lumbar_bending", X, -35, 35),
+            _d("lumbar_rotation", Z, -45, 45),
         ), "ball")),
         SegmentSpec("head", "torso", JointSpec("neck", (
-            _d("neck_flexion", Y, -50, 60),
-            _d("neck_bending", X, -40, 40),
+            _d("neck_flexion", Y, -55, 55),
+            _d("neck_bending", X, -55, 55),
             _d("neck_rotation", Z, -70, 70),
         ), "ball")),
     ]
