@@ -35,24 +35,30 @@ def _check_whole(data, res, rms_mm, max_mm):
 
 def test_cmu_85_02_whole_trial(shared_data):
     """CMU 85_02 (120 Hz, 41 markers, 6.7 s of fast dance with a jump): the whole trial, all
-    markers in one level; measured 23.3 mm RMS, 171 mm max (the peak: RFWT landing the jump at
-    4.8 s; with three-hinge shoulders, hips and trunk it was 24.0 mm RMS, 124 mm max; the
-    7-level hierarchy diverges)."""
+    markers in one level; measured 18.7 mm RMS, 168 mm max (the peak: RFWT landing the jump at
+    4.8 s), the acromion markers (on the clavicles) 27.7 mm (LSHO) and less (RSHO); with
+    three-hinge shoulders, hips and trunk and the acromions on the torso it was 24.0 mm RMS,
+    124 mm max, LSHO 49 mm; the 7-level hierarchy diverges)."""
     assert (shared_data / "cmu" / "85_02.c3d").exists()
     data, res = _run(["device=cpu", "plots=false", "data=cmu_85_02", "model.markerset=cmu41",
                       "markers=full41_flat", "solver.cutoff_hz=8", "solver.dt=0.004", "gains.kp=6400", "gains.kv=80"])
     assert data.nframes == 810
-    _check_whole(data, res, rms_mm=26.0, max_mm=180.0)
+    _check_whole(data, res, rms_mm=21.0, max_mm=180.0)
+    sel = res.time >= 0.5
+    for m in ("LSHO", "RSHO"):
+        e = res.marker_error[0, sel, res.marker_names.index(m)]
+        assert 1e3 * np.sqrt(np.nanmean(e ** 2)) < 31.0, m
 
 
 def test_hamner_running_whole_trial(shared_data):
     """Hamner subject 02 running (60 Hz, 40 Delaware markers), scaled from the static trial;
-    measured 9.4 mm RMS, 37 mm max (OpenSim 4.6 IK on the registered model: 23 mm). The arms
+    measured 6.2 mm RMS, 36 mm max (before the ball joints and the shoulder girdle 9.4 mm; OpenSim
+    4.6 IK on the registered model: 23 mm). The arms
     stay on the anatomical branch: shoulders and elbows within their limits (+5 degrees)."""
     assert (shared_data / "opensim" / "Hamner" / "subject02_running.trc").exists()
     data, res = _run(["device=cpu", "plots=false", "data=hamner_running", "model.markerset=delaware",
                       "markers=delaware_flat", "solver.cutoff_hz=8", "solver.dt=0.004", "gains.kp=6400", "gains.kv=160"])
-    _check_whole(data, res, rms_mm=12.0, max_mm=50.0)
+    _check_whole(data, res, rms_mm=9.0, max_mm=50.0)
     from mdcwarp.model import build_human
 
     m = build_human()

@@ -21,13 +21,15 @@ import numpy as np
 import yaml
 
 from . import joints
-from .anthropometry import REFERENCE_MASS, REFERENCE_STATURE, deleva
+from .anthropometry import REFERENCE_MASS, REFERENCE_STATURE
+from .segments import segment_factor, segment_frames, segment_inertia
 from .skeleton import BALL, HINGE, HUMAN_SEGMENTS, ROOT_FLOATING, SLIDE
 
 __all__ = ["Model", "MarkerSet", "build_human", "load_markerset", "SEGMENT_GROUPS", "PAPER_MARKERS"]
 
-SEGMENT_GROUPS = ("pelvis", "torso", "head", "upper_arm", "forearm", "hand", "thigh", "shank", "foot")
-"""Keys accepted by ``segment_scale``; ``upper_arm`` scales both sides, ``upper_arm_r`` one side."""
+SEGMENT_GROUPS = ("pelvis", "torso", "head", "clavicle", "upper_arm", "forearm", "hand", "thigh", "shank", "foot")
+"""Keys accepted by ``segment_scale``; ``upper_arm`` scales both sides, ``upper_arm_r`` one side; the
+clavicles follow ``torso`` unless given."""
 
 PAPER_MARKERS = ("RSHO", "LWRA", "LELB", "RWRA")
 """The four markers controlled in Demircan et al.: level 1 {RSHO, LWRA}, level 2 {LELB, RWRA}."""
@@ -211,90 +213,6 @@ def _index(names, known: list[str], what: str) -> np.ndarray:
     return np.array([lookup[m] for m in names], dtype=np.int32)
 
 
-def _segment_frames(H: float, sex: str, scale: dict[str, float]):
-    """Per-segment origin offsets (parent frame), CoM, principal inertia factors and lengths."""
-    t = deleva(sex)
-
-    def s(seg: str) -> float:
-        group = seg[:-2] if seg.endswith(("_l", "_r")) else seg
-        return float(scale.get(seg, scale.get(group, 1.0)))
-
-    L = {}
-    for seg in [x.name for x in HUMAN_SEGMENTS]:
-        g = seg[:-2] if seg.endswith(("_l", "_r")) else seg
-        row = {"pelvis": ("lower_trunk",), "torso": ("upper_trunk", "middle_trunk"), "head": ("head2",)}.get(g, (g,))
-        L[seg] = sum(t[r].length for r in row) * H * s(seg)
-    hip_half = 0.052 * H * s("pelvis")
-    sh_half = 0.090 * H * s("torso")
-    sh_drop = (t["trunk"].length - t["trunk3"].length) * H * s("torso")  # MIDS below SUPR
-    origin = {}
-    for seg in HUMAN_SEGMENTS:
-        n = seg.name
-        if seg.parent is None:
-            origin[n] = np.zeros(3)
-        elif n == "torso":
-            origin[n] = np.array([0.0, 0.0, L["pelvis"]])
-        elif n == "head":
-            origin[n] = np.array([0.0, 0.0, L["torso"]])
-        elif n.startswith("upper_arm"):
-            sign = 1.0 if seg.side == "l" else -1.0
-            origin[n] = np.array([0.0, sign * sh_half, L["torso"] - sh_drop])
-        elif n.startswith("thigh"):
-            sign = 1.0 if seg.side == "l" else -1.0
-            origin[n] = np.array([0.0, sign * hip_half, 0.0])
-        else:  # distal segment: at the parent's distal end, straight down
-            origin[n] = np.array([0.0, 0.0, -L[seg.parent]])
-    # ankle height: what de Leva's stacked lengths leave of the stature (about 0.06 H), scaled with the foot
-    stack = sum(t[r].length for r in ("thigh", "shank", "lower_trunk", "upper_trunk", "middle_trunk", "head2"))
-    ankle_h = (1.0 - stack) * H * s("foot")
-    return L, origin, ankle_h
-
-
-def _segment_inertia(seg: str, L: dict, ankle_h: float, sex: str, M: float):
-    """Mass [kg], CoM [m] (segment frame), inertia about the CoM [kg m^2] (segment frame)."""
-    t = deleva(sex)
-    g = seg[:-2] if seg.endswith(("_l", "_r")) else seg
-
-    def cyl(p, length, down=True):
-        # principal moments about the CoM: x (sagittal/AP), y (transverse/ML), z (long axis)
-        m = p.mass * M
-        rx, ry, rz = (r * length for r in p.rg)
-        return m, np.diag([m * rx * rx, m * ry * ry, m * rz * rz])
-
-    if g == "torso":
-        up, mid = t["upper_trunk"], t["middle_trunk"]
-        lm, lu = mid.length / (mid.length + up.length) * L[seg], up.length / (mid.length + up.length) * L[seg]
-        m1, I1 = cyl(mid, lm)
-        c1 = np.array([0, 0, (1 - mid.com) * lm])  # XYPH-OMPH measured from XYPH (top)
-        m2, I2 = cyl(up, lu)
-        c2 = np.array([0, 0, lm + (1 - up.com) * lu])  # SUPR-XYPH measured from SUPR (top)
-        m = m1 + m2
-        c = (m1 * c1 + m2 * c2) / m
-        I = I1 + I2
-        for mi, ci in ((m1, c1), (m2, c2)):
-            d = ci - c
-            I = I + mi * (np.dot(d, d) * np.eye(3) - np.outer(d, d))
-        return m, c, I
-    if g == "pelvis":
-        p = t["lower_trunk"]  # OMPH-MIDH, origin OMPH (top)
-        m, I = cyl(p, L[seg])
-        return m, np.array([0, 0, (1 - p.com) * L[seg]]), I
-    if g == "head":
-        p = t["head2"]  # VERT-CERV, origin VERT (top)
-        m, I = cyl(p, L[seg])
-        return m, np.array([0, 0, (1 - p.com) * L[seg]]), I
-    if g == "foot":
-        p = t["foot"]  # HEEL-TTIP, long axis horizontal (x)
-        m = p.mass * M
-        rs, rt, rl = (r * L[seg] for r in p.rg)
-        I = np.diag([m * rl * rl, m * rt * rt, m * rs * rs])
-        heel_x = -0.25 * L[seg]
-        return m, np.array([heel_x + p.com * L[seg], 0, -0.5 * ankle_h]), I
-    p = t[g]  # long segments hanging down from the proximal joint
-    m, I = cyl(p, L[seg])
-    return m, np.array([0, 0, -p.com * L[seg]]), I
-
-
 def build_human(
     stature: float = REFERENCE_STATURE["male"],
     mass: float = REFERENCE_MASS["male"],
@@ -327,7 +245,7 @@ def build_human(
             raise ValueError(f"unknown segment {k!r} in segment_scale: use one of {sorted(valid)}")
         if not np.isfinite(v) or v <= 0:
             raise ValueError(f"segment_scale[{k!r}] must be a positive factor, got {v!r}")
-    L, origin, ankle_h = _segment_frames(stature, sex, scale)
+    L, origin, ankle_h = segment_frames(stature, sex, scale)
     hip_height = L["thigh_r"] + L["shank_r"] + ankle_h
 
     names, typ, axis, parent, pos, segid, lo, hi, qadr, jpar = [], [], [], [], [], [], [], [], [], []
@@ -415,7 +333,7 @@ def build_human(
                 plink = add_dof(d.name, SLIDE if d.kind == SLIDE else HINGE, d.axis, plink, o if k == 0 else np.zeros(3),
                                 si, d.lower, d.upper, qa, plink)
         if joint is not None:  # the segment's mass sits on the last DoF of its joint
-            m, c, I = _segment_inertia(seg.name, L, ankle_h, sex, mass)
+            m, c, I = segment_inertia(seg.name, L, ankle_h, sex, mass, origin)
             mass_l[-1], com_l[-1], inert_l[-1] = m, c, I
         seg_link.append(plink)  # -1: the segment is the (fixed) base
         seg_parent.append(-1 if seg.parent is None else seg_index[seg.parent])
@@ -480,8 +398,7 @@ def _place_markers(model: Model, ms: MarkerSet) -> Model:
         if seg not in seg_index:
             raise ValueError(f"marker {label!r} is placed on segment {seg!r}, which the model lacks: segments are {model.segment_names}")
         si = seg_index[seg]
-        group = seg[:-2] if seg.endswith(("_l", "_r")) else seg
-        k = model.stature / ms.reference_stature * float(model.segment_scale.get(seg, model.segment_scale.get(group, 1.0)))
+        k = model.stature / ms.reference_stature * segment_factor(model.segment_scale, seg)
         links.append(model.segment_link[si])
         o = np.asarray(off) * k
         if model.segment_link[si] < 0:  # on the fixed base: store the world position

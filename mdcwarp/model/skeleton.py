@@ -105,6 +105,8 @@ def _d(name, axis, lo, hi):
 # dorsiflexion 20 / plantarflexion 50, inversion 35 / eversion 15 (+10 each for the model's
 # foot frame); thoracolumbar flexion 80 / extension 25, lateral bending 35, rotation 45; cervical
 # flexion and extension 45, lateral bending 45, rotation 60 (+10 for the head-neck segment).
+# The sternoclavicular ranges (elevation 45 / depression 10, protraction and retraction 30) are
+# rounded values of the clinical literature on shoulder-girdle motion (no AAOS entry).
 # Ranges act in the range task (``ControllerSettings.joint_limits``), in IK and in the bounded
 # start-up fit; the fit keeps the forearm within +-90 deg of the zero pose (``FIT_RANGE``): over
 # the full range it can land on the wrist-marker branch pronated by 180 deg.
@@ -118,7 +120,14 @@ def _arm(side: str) -> list[SegmentSpec]:
     rot = Z if s == "r" else NZ  # internal rotation / pronation
     dev = NX if s == "r" else X  # radial deviation
     return [
-        SegmentSpec(f"upper_arm_{s}", "torso", JointSpec(f"shoulder_{s}", (
+        # the shoulder girdle: the clavicle turns about the sternoclavicular joint, carrying the
+        # acromion and the glenohumeral centre (elevation raises, protraction brings forward its
+        # lateral end); the two axes are perpendicular, so the pair has no singular pose
+        SegmentSpec(f"clavicle_{s}", "torso", JointSpec(f"sternoclavicular_{s}", (
+            _d(f"clavicle_elevation_{s}", lat, -10, 45),
+            _d(f"clavicle_protraction_{s}", rot, -30, 30),
+        )), s),
+        SegmentSpec(f"upper_arm_{s}", f"clavicle_{s}", JointSpec(f"shoulder_{s}", (
             _d(f"shoulder_flexion_{s}", NY, -60, 180),
             _d(f"shoulder_abduction_{s}", lat, -45, 180),
             _d(f"shoulder_rotation_{s}", rot, -90, 70),

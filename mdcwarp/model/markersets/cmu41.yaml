@@ -15,14 +15,14 @@ markers:
   CLAV: {segment: torso, offset: [0.060, 0.000, 0.370]}
   STRN: {segment: torso, offset: [0.100, 0.000, 0.200]}
   RBAC: {segment: torso, offset: [-0.110, -0.080, 0.280]}
-  LSHO: {segment: torso, offset: [0.000, 0.175, 0.405]}
+  LSHO: {segment: clavicle_l, offset: [-0.0435, 0.1489, 0.0178]}  # acromion: on the clavicle
   LUPA: {segment: upper_arm_l, offset: [0.000, 0.045, -0.120]}
   LELB: {segment: upper_arm_l, offset: [0.000, 0.035, -0.282]}
   LFRM: {segment: forearm_l, offset: [0.000, 0.035, -0.120]}
   LWRA: {segment: forearm_l, offset: [0.000, 0.035, -0.269]}
   LWRB: {segment: forearm_l, offset: [0.000, -0.025, -0.269]}
   LFIN: {segment: hand_l, offset: [-0.015, 0.000, -0.075]}
-  RSHO: {segment: torso, offset: [0.000, -0.175, 0.405]}
+  RSHO: {segment: clavicle_r, offset: [-0.0435, -0.1489, 0.0178]}  # acromion: on the clavicle
   RUPA: {segment: upper_arm_r, offset: [0.000, -0.045, -0.160]}
   RELB: {segment: upper_arm_r, offset: [0.000, -0.035, -0.282]}
   RFRM: {segment: forearm_r, offset: [0.000, -0.035, -0.150]}

@@ -22,7 +22,7 @@ markers:
   R.Toe.Tip: {segment: foot_r, offset: [0.190, -0.000, -0.080]}
   R.Toe.Lat: {segment: foot_r, offset: [0.140, -0.045, -0.080]}
   R.Toe.Med: {segment: foot_r, offset: [0.140, 0.030, -0.080]}
-  R.Acromium: {segment: torso, offset: [0.000, -0.175, 0.405]}
+  R.Acromium: {segment: clavicle_r, offset: [-0.0435, -0.1489, 0.0178]}  # acromion: on the clavicle
   R.Bicep: {segment: upper_arm_r, offset: [0.040, -0.020, -0.140]}
   R.Elbow: {segment: upper_arm_r, offset: [0.000, -0.035, -0.282]}
   R.Wrist.Med: {segment: forearm_r, offset: [0.000, 0.025, -0.269]}
@@ -45,7 +45,7 @@ markers:
   L.Toe.Tip: {segment: foot_l, offset: [0.190, 0.000, -0.080]}
   L.Toe.Lat: {segment: foot_l, offset: [0.140, 0.045, -0.080]}
   L.Toe.Med: {segment: foot_l, offset: [0.140, -0.030, -0.080]}
-  L.Acromium: {segment: torso, offset: [0.000, 0.175, 0.405]}
+  L.Acromium: {segment: clavicle_l, offset: [-0.0435, 0.1489, 0.0178]}  # acromion: on the clavicle
   L.Bicep: {segment: upper_arm_l, offset: [0.040, 0.020, -0.140]}
   L.Elbow: {segment: upper_arm_l, offset: [0.000, 0.035, -0.282]}
   L.Wrist.Med: {segment: forearm_l, offset: [0.000, -0.025, -0.269]}
