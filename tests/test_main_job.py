@@ -40,6 +40,9 @@ def test_main_job_runs_and_writes_results(tmp_path):
         lev = f["controlled_level"][0]
         assert np.nanmax(err[:, lev > 0]) < 2e-3
     assert "frames/s" in r.stderr + r.stdout  # progress lines
+    header = (out / "motion_trial0.mot").read_text().splitlines()
+    cols = header[header.index("endheader") + 1].split("\t")  # OpenSim's coordinate names
+    assert {"pelvis_tilt", "hip_adduction_r", "knee_angle_l", "arm_flex_r", "pro_sup_l"} <= set(cols)
 
 
 @pytest.mark.parametrize("override,match", [("gains.kv=-3", "kv"), ("markers.levels=[[RSHO,NOSE]]", "NOSE")])

@@ -168,3 +168,28 @@ def test_range_of_motion_stays_inside_the_anatomical_ranges():
     moved = [n for n, s in zip(m.coord_names, span) if s > np.deg2rad(30.0)]
     assert {"shoulder_abduction_r", "shoulder_flexion_l", "hip_flexion_r", "knee_flexion_l", "lumbar_flexion",
             "neck_rotation", "pronation_r", "pelvis_pitch"} <= set(moved)
+
+
+def test_opensim_coordinates_of_known_poses():
+    """OpenSim's gait-model conventions: hip and arm flexion positive, adduction positive (the
+    abduction of this model's coordinates with the sign turned, on both sides), knee angle
+    negative in flexion, lumbar extension positive backward, pelvis tilt about OpenSim's z
+    (this model's -y), pro_sup 90 deg in the supinated zero pose; the acromial angles see the
+    shoulder girdle and the ball together (torso to upper arm)."""
+    from mdcwarp.model.opensim_coordinates import opensim_angles
+
+    m = build_human()
+    pose = {"hip_flexion_r": 30, "hip_abduction_r": 20, "hip_abduction_l": 15, "knee_flexion_l": 40,
+            "lumbar_flexion": 20, "pelvis_pitch": 10, "shoulder_flexion_r": 35, "clavicle_elevation_l": 20,
+            "pronation_r": 30}
+    c = np.zeros(len(m.coord_names))
+    for n, v in pose.items():
+        c[m.coord_names.index(n)] = np.deg2rad(v)
+    names, vals = opensim_angles(m, m.q_from_coordinates(c))
+    got = dict(zip(names, np.rad2deg(vals)))
+    expect = {"hip_flexion_r": 30, "hip_adduction_r": -20, "hip_adduction_l": -15, "knee_angle_l": -40,
+              "lumbar_extension": -20, "pelvis_tilt": -10, "arm_flex_r": 35, "arm_add_l": -20, "pro_sup_r": 60,
+              "pro_sup_l": 90, "hip_rotation_r": 0, "arm_add_r": 0, "pelvis_list": 0}
+    for n, v in expect.items():
+        assert got[n] == pytest.approx(v, abs=1e-9), n
+    assert vals[names.index("pelvis_ty")] == pytest.approx(m.root_height)  # [m], OpenSim y is up

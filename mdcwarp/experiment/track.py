@@ -269,8 +269,11 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
     from ..io.opensim import write_mot
 
     k = trial_map[pt]
-    figs.append(write_mot(os.path.join(outdir, f"motion_trial{pt}.mot"), result.time, result.angles[k],
-                          result.coord_names, name=f"mdcwarp trial {pt}"))
+    from ..model.opensim_coordinates import opensim_angles
+
+    os_names, os_values = opensim_angles(models[trials[pt].model], result.q[k].astype(np.float64))
+    figs.append(write_mot(os.path.join(outdir, f"motion_trial{pt}.mot"), result.time, os_values, os_names,
+                          name=f"mdcwarp trial {pt}"))
     if cfg.animate:
         from ..dynamics import Dynamics
         from ..plot.animate import animate_trial, animation_frames
