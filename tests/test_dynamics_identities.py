@@ -110,7 +110,7 @@ def _fill_index(a: wp.array3d(dtype=wp.float32)):
 def test_mass_matrix_well_conditioned_along_range_of_motion():
     """Along the range-of-motion sequence (T-pose, arms overhead, lying prone: where the
     three-hinge shoulders and the yaw-pitch-roll root had cond(A) of 1e9 and a zero eigenvalue)
-    the mass matrix stays below 1e6 on every frame (benchmarks/rom_conditioning.py: 1.4e5)."""
+    the mass matrix stays below 1e6 on every frame (benchmarks/rom_conditioning.py: 1.3e5)."""
     from mdcwarp.fit import range_of_motion_q
 
     model = build_human()
