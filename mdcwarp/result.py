@@ -46,7 +46,8 @@ class Result:
 
     q: (T, F, nq) [m | 1] position state (``q_names``; ball joints as quaternions w, x, y, z);
     angles: (T, F, nc) [rad | m] anatomical coordinates (``coord_names``) of q; angles_true: the
-    same of q_true (or None);
+    same of q_true (or None); opensim_angles: (T, F, k) [rad | m] the angles in OpenSim's gait-model
+    conventions (``opensim_names``, ``mdcwarp.model.opensim_coordinates``);
     qd, torque, dq: (T, F, n) [rad/s | m/s, N m | N, rad | m] over the DoFs (``dof_names``); marker_tracked,
     marker_goal: (T, F, M, 3) [m]; marker_error: (T, F, M) [m]; level_error, level_cond: (T, F, L);
     dq_bound, dq_max, dq_min: (T, F); rank: (T, F); status: (T,) strings; q_true: (T, F, nq) or None;
@@ -78,6 +79,8 @@ class Result:
     coord_names: list = field(default_factory=list)
     angles: np.ndarray | None = None
     angles_true: np.ndarray | None = None
+    opensim_names: list = field(default_factory=list)
+    opensim_angles: np.ndarray | None = None
 
     def rms_error(self, t0: float = 0.5, markers=None) -> np.ndarray:
         """(T, M) RMS marker error [m] over frames with time >= t0 (NaN-aware)."""

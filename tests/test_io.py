@@ -45,6 +45,9 @@ def test_xarray_named_dimensions(result, tmp_path):
         assert ds["q"].dims == ("trial", "time", "qpos")
         assert ds["qd"].dims == ("trial", "time", "dof") and ds["torque"].dims == ("trial", "time", "dof")
         assert ds["angles"].dims == ("trial", "time", "coordinate")
+        assert ds["opensim_angles"].dims == ("trial", "time", "opensim_coordinate")
+        knee = ds["opensim_angles"].sel(opensim_coordinate="knee_angle_l", trial=1).values  # OpenSim: flexion < 0
+        np.testing.assert_allclose(knee, -result.angles[1, :, result.coord_names.index("knee_flexion_l")], atol=1e-6)
         assert ds["marker_goal"].dims == ("trial", "time", "marker", "xyz")
         assert "param_ordering" in ds.coords and list(ds["param_ordering"].values) == ["paper", "swapped"]
         e = ds["angles"].sel(coordinate="elbow_flexion_l", trial=1).values
@@ -88,7 +91,8 @@ def test_streamed_file_equals_in_memory_file(tmp_path):
     full = Reconstruction(model, data, trials, device="cpu", sim=sim).run(progress=False)
     a = write_result(tmp_path / "a.h5", full)
     rec = Reconstruction(model, data, trials, device="cpu", sim=sim)
-    names = {"qpos": model.q_names, "dof": model.dof_names, "coordinate": model.coord_names}
+    names = {"qpos": model.q_names, "dof": model.dof_names, "coordinate": model.coord_names,
+             "opensim_coordinate": rec.opensim_names}
     w = ResultWriter(tmp_path / "b.h5", rec.T, full.time, names, model.marker_names, rec.L, rec.dtype)
     meta = rec.run(progress=False, sink=w.write, keep=False)
     assert meta.q is None and meta.status == ["ok", "ok"]

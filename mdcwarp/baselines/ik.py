@@ -23,6 +23,7 @@ from ..dynamics import kernels as DK
 from ..dynamics.batch import Dynamics, alloc, alloc_work, check_same_topology, upload_models
 from ..fit.initial import least_squares_posture, rigid_yaw_start
 from ..model.human import Model
+from ..model.opensim_coordinates import opensim_angles
 from ..result import Result, frame_metrics, trials_q_true
 from ..sim.settings import Trial
 from . import ik_kernels as IK
@@ -176,4 +177,6 @@ class InverseKinematics:
                       dof_names=list(m0.dof_names), marker_names=list(m0.marker_names), trials=self.trials,
                       q_true=q_true, info=info, q_names=list(m0.q_names), coord_names=list(m0.coord_names),
                       angles=m0.coordinates(Q.astype(np.float64)).astype(self.dtype),
+                      opensim_names=opensim_angles(m0, m0.neutral_q())[0],
+                      opensim_angles=opensim_angles(m0, Q.astype(np.float64))[1].astype(self.dtype),
                       angles_true=None if q_true is None else m0.coordinates(q_true))

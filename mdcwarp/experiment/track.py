@@ -226,7 +226,8 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
     attrs = {"overrides": " ".join(overrides or [])}
     if _should_stream(cfg, rec):
         m0 = models[0]
-        names = {"qpos": m0.q_names, "dof": m0.dof_names, "coordinate": m0.coord_names}
+        names = {"qpos": m0.q_names, "dof": m0.dof_names, "coordinate": m0.coord_names,
+                 "opensim_coordinate": rec.opensim_names}
         writer = ResultWriter(path, rec.T, np.arange(rec.nframes) / data[0].rate, names, m0.marker_names, rec.L,
                               rec.dtype)
         try:
@@ -269,11 +270,8 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
     from ..io.opensim import write_mot
 
     k = trial_map[pt]
-    from ..model.opensim_coordinates import opensim_angles
-
-    os_names, os_values = opensim_angles(models[trials[pt].model], result.q[k].astype(np.float64))
-    figs.append(write_mot(os.path.join(outdir, f"motion_trial{pt}.mot"), result.time, os_values, os_names,
-                          name=f"mdcwarp trial {pt}"))
+    figs.append(write_mot(os.path.join(outdir, f"motion_trial{pt}.mot"), result.time, result.opensim_angles[k],
+                          result.opensim_names, name=f"mdcwarp trial {pt}"))
     if cfg.animate:
         from ..dynamics import Dynamics
         from ..plot.animate import animate_trial, animation_frames

@@ -1,7 +1,7 @@
 """HDF5 results: one file a job, trial axis first, xarray-readable through dimension scales.
 
 Schema (``SCHEMA_VERSION``): dimensions ``trial``, ``time``, ``qpos`` (position coordinates: ball
-joints as quaternions), ``dof`` (velocity coordinates), ``coordinate`` (anatomical angles),
+joints as quaternions), ``dof`` (velocity coordinates), ``coordinate`` (anatomical angles), ``opensim_coordinate`` (OpenSim's),
 ``marker``, ``xyz``, ``level`` are dimension-scale datasets (coordinates); every data variable
 attaches them, carries ``units``
 and ``long_name``; per-trial sweep parameters are 1-D variables on ``trial``; ``status`` is a
@@ -30,6 +30,8 @@ VARIABLES = {
     "q": (("trial", "time", "qpos"), "rad | m | 1", "reconstructed position state (slides in m, hinges in rad, "
           "ball joints as unit quaternions w, x, y, z)"),
     "angles": (("trial", "time", "coordinate"), "rad | m", "anatomical joint angles of q (slides in m)"),
+    "opensim_angles": (("trial", "time", "opensim_coordinate"), "rad | m",
+                       "joint angles of q in OpenSim's gait-model names and conventions (pelvis translation in m)"),
     "qd": (("trial", "time", "dof"), "rad/s | m/s", "joint velocities (ball joints: angular velocity, segment frame)"),
     "torque": (("trial", "time", "dof"), "N m | N", "joint torques (root coordinates: residual forces/moments)"),
     "dq": (("trial", "time", "dof"), "rad | m", "joint-error estimate Jbar_x Dx_x (eq. 14-17)"),
@@ -58,7 +60,7 @@ def _versions() -> dict:
     return out
 
 
-FRAME_VARIABLES = ("q", "angles", "qd", "torque", "dq", "marker_goal", "marker_tracked", "marker_error", "level_error",
+FRAME_VARIABLES = ("q", "angles", "opensim_angles", "qd", "torque", "dq", "marker_goal", "marker_tracked", "marker_error", "level_error",
                    "level_cond", "dq_bound", "dq_max", "dq_min", "rank")
 """Variables with a time axis: written chunk by chunk while a run streams."""
 
@@ -74,8 +76,9 @@ class ResultWriter:
 
     def __init__(self, path: str, trials: int, time, names: dict, marker_names, n_levels: int, dtype=np.float32,
                  compression: str = "gzip", chunk_frames: int = 256):
-        """``names``: {"qpos": q names, "dof": DoF names, "coordinate": angle names} (``Model``'s
-        q_names, dof_names, coord_names)."""
+        """``names``: {"qpos": q names, "dof": DoF names, "coordinate": angle names,
+        "opensim_coordinate": OpenSim's names} (``Model``'s q_names, dof_names, coord_names, and
+        ``model.opensim_coordinates.opensim_angles``'s names)."""
         self.path = os.fspath(path)
         self.tmp = f"{self.path}.partial"
         T, F, M, L = int(trials), len(time), len(marker_names), max(int(n_levels), 1)
@@ -88,6 +91,7 @@ class ResultWriter:
             "qpos": np.array(list(names["qpos"]), dtype=object),
             "dof": np.array(list(names["dof"]), dtype=object),
             "coordinate": np.array(list(names["coordinate"]), dtype=object),
+            "opensim_coordinate": np.array(list(names["opensim_coordinate"]), dtype=object),
             "marker": np.array(list(marker_names), dtype=object),
             "xyz": np.array(["x", "y", "z"], dtype=object),
             "level": np.arange(1, L + 1, dtype=np.int64),
@@ -99,7 +103,8 @@ class ResultWriter:
         f["time"].attrs["long_name"] = "capture time"
         f["level"].attrs["long_name"] = "priority level (1 = highest)"
         sizes = {"trial": T, "time": F, "qpos": len(names["qpos"]), "dof": len(names["dof"]),
-                 "coordinate": len(names["coordinate"]), "marker": M, "xyz": 3, "level": L}
+                 "coordinate": len(names["coordinate"]), "opensim_coordinate": len(names["opensim_coordinate"]),
+                 "marker": M, "xyz": 3, "level": L}
         fdt = np.float32 if np.dtype(dtype) == np.float32 else np.float64
         for name in FRAME_VARIABLES:
             dims, units, desc = VARIABLES[name]
@@ -182,7 +187,8 @@ class ResultWriter:
 def write_result(path: str, result, config_yaml: str = "", attrs: dict | None = None, compression: str = "gzip") -> str:
     """Write a :class:`mdcwarp.result.Result` held in memory to ``path`` (atomically). Returns the path."""
     T, F, _ = result.q.shape
-    names = {"qpos": result.q_names, "dof": result.dof_names, "coordinate": result.coord_names}
+    names = {"qpos": result.q_names, "dof": result.dof_names, "coordinate": result.coord_names,
+             "opensim_coordinate": result.opensim_names}
     w = ResultWriter(path, T, result.time, names, result.marker_names, result.level_error.shape[2], result.q.dtype,
                      compression)
     try:
@@ -217,8 +223,8 @@ def read_trials(path: str, trial_objs, index):
     with h5py.File(path, "r") as f:
         get = {k: (f[k][idx] if k in f else None) for k in FRAME_VARIABLES + ("q_true", "angles_true")}
         dec = lambda a: [x.decode() if isinstance(x, bytes) else x for x in a]  # noqa: E731
-        names = {k: dec(f[k][()]) if k in f else [] for k in ("qpos", "coordinate")}
+        names = {k: dec(f[k][()]) if k in f else [] for k in ("qpos", "coordinate", "opensim_coordinate")}
         return Result(time=f["time"][()], status=dec(f["status"][idx]), controlled=f["controlled_level"][idx],
                       dof_names=dec(f["dof"][()]), marker_names=dec(f["marker"][()]), trials=list(trial_objs),
                       info={k[5:]: f.attrs[k] for k in f.attrs if k.startswith("info_")}, q_names=names["qpos"],
-                      coord_names=names["coordinate"], **get)
+                      coord_names=names["coordinate"], opensim_names=names["opensim_coordinate"], **get)

@@ -29,6 +29,7 @@ from ..dynamics import kernels as DK
 from ..dynamics.batch import alloc, alloc_work, check_same_topology, upload_models
 from ..fit.initial import start_postures
 from ..model.human import Model
+from ..model.opensim_coordinates import opensim_angles
 from ..result import Result, frame_metrics, trials_q_true
 from ..types import POSTURE_METRICS, STATUS_NAMES, structs
 from . import allocate
@@ -126,6 +127,7 @@ class Reconstruction:
             S, self.data, data_id, m0.marker_names, self.sim.cutoff_hz, self.sim.max_gap, dev)
         self.C = min(self.sim.chunk, F)
         self.nq = m0.nq
+        self.opensim_names = opensim_angles(m0, m0.neutral_q())[0]
         self.rec = allocate.alloc_record(S, T, self.C, n, m0.nq, M, self.L, dev, pad)
         self.prm = allocate.make_params(S, self.dt, self.spf, self.settle_steps, self.sim.qd_limit)
         self.state = allocate.alloc_state(S, T, n, m0.nq, [tr.model for tr in self.trials], dev, pad)
@@ -177,6 +179,7 @@ class Reconstruction:
             out = dict(
                 q=np.full((T, F, self.nq), np.nan, dt), qd=np.full((T, F, n), np.nan, dt),
                 angles=np.full((T, F, len(self.models[0].coord_names)), np.nan, dt),
+                opensim_angles=np.full((T, F, len(self.opensim_names)), np.nan, dt),
                 torque=np.full((T, F, n), np.nan, dt), dq=np.full((T, F, n), np.nan, dt),
                 marker_tracked=np.full((T, F, M, 3), np.nan, dt), marker_goal=np.full((T, F, M, 3), np.nan, dt),
                 level_error=np.full((T, F, L), np.nan, dt), level_cond=np.full((T, F, L), np.nan, dt),
@@ -200,9 +203,12 @@ class Reconstruction:
                 if out is not None:
                     out[key][:, f0:f1] = a
                 chunk[key] = a
-            chunk["angles"] = self.models[0].coordinates(chunk["q"].astype(np.float64)).astype(dt)
+            q64 = chunk["q"].astype(np.float64)
+            chunk["angles"] = self.models[0].coordinates(q64).astype(dt)
+            chunk["opensim_angles"] = opensim_angles(self.models[0], q64)[1].astype(dt)
             if out is not None:
                 out["angles"][:, f0:f1] = chunk["angles"]
+                out["opensim_angles"][:, f0:f1] = chunk["opensim_angles"]
             if sink is not None:
                 sink(f0, f1, chunk)
             if progress:
@@ -222,6 +228,7 @@ class Reconstruction:
         if out is None:
             out = {key: None for _, key in allocate.RECORD_FIELDS}
             out["angles"] = None
+            out["opensim_angles"] = None
         else:
             derived = frame_metrics(out["marker_tracked"], out["marker_goal"], out["dq"])
         controlled = np.zeros((self.T, self.M), np.int32)
@@ -240,6 +247,7 @@ class Reconstruction:
         return Result(time=np.arange(F) / self.data[0].rate, status=status, controlled=controlled,
                       dof_names=list(m0.dof_names), marker_names=list(m0.marker_names), trials=self.trials,
                       q_true=q_true, info=info, q_names=list(m0.q_names), coord_names=list(m0.coord_names),
+                      opensim_names=list(self.opensim_names),
                       angles_true=None if q_true is None else m0.coordinates(q_true), **out, **derived)
 
     def advance(self, nsteps: int) -> None:
