@@ -80,8 +80,7 @@ class Model:
             coord_qadr: (nc,) index in q (-1: a ball's rotation, see ball_coords).
         ball_names, ball_qadr, ball_dof: (nb,) ball joints, quaternion address, first DoF;
             ball_axes: (nb, 3, 3) the coordinate axes in order; ball_coords: (nb, 3) coordinate
-            indices; ball_long_axis: (nb, 3) the segment's long axis (swing-twist limits);
-            ball_swing: (nb,) [rad] swing cone (NaN: none); ball_twist: (nb, 2) [rad].
+            indices (their ranges bound the ball).
         dof_axis: (n, 3) unit axis in the link frame.
         dof_parent: (n,) int, parent link index (-1: world).
         dof_pos: (n, 3) [m] link origin in the parent link frame at q = 0.
@@ -115,9 +114,6 @@ class Model:
     ball_dof: np.ndarray
     ball_axes: np.ndarray
     ball_coords: np.ndarray
-    ball_long_axis: np.ndarray
-    ball_swing: np.ndarray
-    ball_twist: np.ndarray
     q_lower: np.ndarray
     q_upper: np.ndarray
     link_mass: np.ndarray
@@ -253,7 +249,7 @@ def build_human(
     seg_link, seg_parent, seg_len = [], [], []
     qnames = []
     cnames, cqadr, clo, chi = [], [], [], []
-    balls = dict(names=[], qadr=[], dof=[], axes=[], coords=[], swing=[], twist=[], long_axis=[])
+    balls = dict(names=[], qadr=[], dof=[], axes=[], coords=[])
     seg_index = {}
     base = np.array([0.0, 0.0, hip_height])  # pelvis origin (mid hip joint centres) in the zero pose
 
@@ -281,7 +277,7 @@ def build_human(
         chi.append(d.upper)
         return len(qnames) - 1
 
-    def add_ball(joint, rot, plink, o, si, long_axis):
+    def add_ball(joint, rot, plink, o, si):
         """Three BALL DoFs (angular velocity about the segment's x, y, z) on one quaternion."""
         qa = len(qnames)
         prefix = joint.name if joint.kind == "ball" else "pelvis"
@@ -303,9 +299,6 @@ def build_human(
             clo.append(d.lower)
             chi.append(d.upper)
         balls["coords"].append(idx)
-        balls["long_axis"].append(long_axis)
-        balls["swing"].append(joint.swing)
-        balls["twist"].append(joint.twist)
         return link
 
     for si, seg in enumerate(HUMAN_SEGMENTS):
@@ -318,15 +311,14 @@ def build_human(
             joint = seg.joint
             plink = int(seg_link[seg_index[seg.parent]])
             o = origin[seg.name] + (base if plink < 0 else 0.0)  # a fixed pelvis is the world shifted to `base`
-        long_axis = (1.0, 0.0, 0.0) if seg.name.startswith("foot") else (0.0, 0.0, 1.0)
         if joint is not None and joint.kind == "ball":
-            plink = add_ball(joint, joint.dofs, plink, o, si, long_axis)
+            plink = add_ball(joint, joint.dofs, plink, o, si)
         elif joint is not None and joint.kind == "free":
             for k, d in enumerate(joint.dofs[:3]):
                 qa = add_coordinate(d)
                 plink = add_dof(d.name, SLIDE, d.axis, plink, o if k == 0 else np.zeros(3), si, d.lower, d.upper, qa,
                                 plink)
-            plink = add_ball(joint, joint.dofs[3:], plink, np.zeros(3), si, long_axis)
+            plink = add_ball(joint, joint.dofs[3:], plink, np.zeros(3), si)
         elif joint is not None:
             for k, d in enumerate(joint.dofs):
                 qa = add_coordinate(d)
@@ -342,8 +334,6 @@ def build_human(
         if mass_l[k] is None:
             mass_l[k], com_l[k], inert_l[k] = 0.0, np.zeros(3), np.zeros((3, 3))
     nb = len(balls["names"])
-    swing = np.array([np.nan if x is None else x for x in balls["swing"]], float)
-    twist = np.array([(np.nan, np.nan) if x is None else x for x in balls["twist"]], float).reshape(nb, 2)
     model = Model(
         dof_names=names,
         dof_type=np.array(typ, np.int32),
@@ -363,9 +353,6 @@ def build_human(
         ball_dof=np.array(balls["dof"], np.int32).reshape(nb),
         ball_axes=np.array(balls["axes"], float).reshape(nb, 3, 3),
         ball_coords=np.array(balls["coords"], np.int32).reshape(nb, 3),
-        ball_long_axis=np.array(balls["long_axis"], float).reshape(nb, 3),
-        ball_swing=swing,
-        ball_twist=twist,
         q_lower=np.array(lo),
         q_upper=np.array(hi),
         link_mass=np.array(mass_l),

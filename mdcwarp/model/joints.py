@@ -12,7 +12,7 @@ import numpy as np
 
 __all__ = ["quat_mul", "quat_conj", "quat_exp", "quat_log", "quat_to_matrix", "quat_from_matrix",
            "quat_axis_angle", "euler_to_quat", "matrix_to_euler", "integrate", "difference", "neutral_q",
-           "q_from_coordinates", "coordinates", "swing_twist", "ball_branches", "range_violation"]
+           "q_from_coordinates", "coordinates", "ball_branches", "range_violation"]
 
 
 def quat_mul(a, b):
@@ -117,18 +117,6 @@ def matrix_to_euler(R, axes):
     b = np.arcsin(np.clip(Rp[..., 0, 2], -1.0, 1.0))
     c = np.arctan2(-Rp[..., 0, 1], Rp[..., 0, 0])
     return np.stack([a, b, flip * c], -1)
-
-
-def swing_twist(q, axis):
-    """Swing angle [rad] of ``axis`` (the segment's long axis) away from its rest direction and the
-    twist [rad] about it, of unit quaternions q (..., 4): q = swing ⊗ twist."""
-    q = np.asarray(q, float)
-    axis = np.asarray(axis, float)
-    p = (q[..., 1:] * axis).sum(-1)
-    tw = np.arctan2(p, q[..., 0]) * 2.0
-    tw = (tw + np.pi) % (2 * np.pi) - np.pi
-    sw = 2.0 * np.arccos(np.clip(np.sqrt(q[..., 0] ** 2 + p ** 2), 0.0, 1.0))
-    return sw, tw
 
 
 def neutral_q(model) -> np.ndarray:

@@ -9,7 +9,8 @@ velocity in the world frame).
 
 Joint ranges are written for reference but not enforced (``limited="false"``) unless
 ``limits=True``: the project's dynamics have no limit forces, and MuJoCo's would make the two
-simulations part as soon as a range is reached. A ball joint's range is its swing cone.
+simulations part as soon as a range is reached. Ball joints carry no range (MuJoCo's is a cone,
+the model's ranges are per coordinate).
 """
 
 from __future__ import annotations
@@ -73,12 +74,8 @@ def to_mjcf(model: Model, gravity: float = 9.81, timestep: float = 0.001, limits
             if si == base_seg and model.root == "floating":
                 continue
             if model.dof_type[i] == BALL:
-                if i in balls:
-                    b = balls[i]
-                    rng = ""
-                    if np.isfinite(model.ball_swing[b]):
-                        rng = f' range="0 {model.ball_swing[b]:.17g}" limited="{limited}"'
-                    lines.append(f'{pad}  <joint name="{model.ball_names[b]}" type="ball"{rng}/>')
+                if i in balls:  # no range: MuJoCo's ball range is a cone, the model's are per coordinate
+                    lines.append(f'{pad}  <joint name="{model.ball_names[balls[i]]}" type="ball"/>')
                 continue
             kind = "slide" if model.dof_type[i] == SLIDE else "hinge"
             rng = ""

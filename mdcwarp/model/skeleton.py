@@ -59,15 +59,11 @@ class DofSpec:
 class JointSpec:
     """An anatomical joint between a segment and its parent: its coordinates in order, and how it
     is simulated (``kind``, see the module docstring). For a ball joint the coordinates are three
-    rotations whose limits are the anatomical ranges; ``swing`` [rad] bounds the angle between the
-    segment's long axis and its rest direction, ``twist`` [rad] the rotation about it (both None:
-    from the coordinate ranges)."""
+    rotations (their intrinsic sequence) whose limits are the anatomical ranges."""
 
     name: str
     dofs: tuple[DofSpec, ...]
     kind: str = "hinges"
-    swing: float | None = None
-    twist: tuple[float, float] | None = None
 
     def __post_init__(self):
         if self.kind not in JOINT_KINDS:
