@@ -170,6 +170,7 @@ class InverseKinematics:
         info = dict(wall_time=wall, solver="ik", iters=self.s.iters, device=self.device,
                     dtype=np.dtype(self.dtype).name, trials=T, frames_per_second=F * T / wall,
                     seconds_per_trial_step=wall / (F * T), realtime_factor=(F - 1) / rate / wall, compile_time=0.0)
+        os_names, os_angles = opensim_angles(m0, Q.astype(np.float64))
         return Result(time=np.arange(F) / rate, q=Q, qd=qd, torque=np.full_like(dq, np.nan), dq=dq,
                       marker_tracked=X, marker_goal=goal, level_error=lev, level_cond=np.full_like(lev, np.nan),
                       dq_bound=np.full((T, F), np.nan, self.dtype), **derived,
@@ -177,6 +178,5 @@ class InverseKinematics:
                       dof_names=list(m0.dof_names), marker_names=list(m0.marker_names), trials=self.trials,
                       q_true=q_true, info=info, q_names=list(m0.q_names), coord_names=list(m0.coord_names),
                       angles=m0.coordinates(Q.astype(np.float64)).astype(self.dtype),
-                      opensim_names=opensim_angles(m0, m0.neutral_q())[0],
-                      opensim_angles=opensim_angles(m0, Q.astype(np.float64))[1].astype(self.dtype),
+                      opensim_names=os_names, opensim_angles=os_angles.astype(self.dtype),
                       angles_true=None if q_true is None else m0.coordinates(q_true))

@@ -332,10 +332,10 @@ def joint_limit_level(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d
     """Top level, the anatomical ranges as inequalities: a coordinate beyond a bound, or within
     ``jl_margin`` of it and heading for it, gets a row braking it onto the bound less the margin
     (c_dd* = jl_kp (bound - c) - jl_kv c_d); elsewhere it has no row, so motion inside the
-    range is untouched. Hinges and slides
-    are their own coordinate; a ball's three coordinates (its sequence of axes) come from its
-    quaternion, their rows from ball_coordinates; near the sequence's gimbal pose
-    (|c2| > 75 degrees) the outer two are left free (undefined there), the middle one is kept.
+    range is untouched. Hinges and slides are their own coordinate; a ball's three coordinates
+    (its sequence of axes) come from its quaternion, their rows from ball_coordinates; near the
+    sequence's gimbal pose (|c2| > 75 degrees) the outer two are left free (undefined there),
+    the middle one is kept.
     Loops and solves: the build's, as in ``resolve_level``."""
     zero = type(tasks.sr_eps)(0.0)
     n = mdl.n

@@ -10,7 +10,7 @@ from typing import Any
 import warp as wp
 
 from ..types import BALL, HINGE
-from .joints import quat_rotation
+from .joints import ball_first, quat_rotation
 
 __all__ = ["rot_axis", "skew_sq", "link_frame", "link_inertia", "bias_acc", "link_force"]
 
@@ -61,7 +61,7 @@ def link_frame(mdl: Any, v: int, i: int, Rp: Any, pp: Any, qt: Any):
         sw = z
         sv = wp.cross(o, z)
     elif mdl.jtype[i] == BALL:
-        if mdl.jparent[i] == mdl.parent[i]:  # the ball's first DoF carries its rotation
+        if ball_first(mdl, i):  # the ball's first DoF carries its rotation
             Ri = Rp * quat_rotation(qt[a], qt[a + 1], qt[a + 2], qt[a + 3])
         z = Ri * ax
         sw = z

@@ -22,7 +22,7 @@ def least_squares_posture(dyn: Dynamics, targets: np.ndarray, weights: np.ndarra
                           limits: bool = True):
     """Postures minimising sum_m w_m |x_m(q) - target_m|^2 + prior |q ⊖ q0|^2 for every trial,
     inside the hinge limits unless ``limits`` is False (q ⊖ q0: ``Model.difference``; ball joints
-    are unbounded here, the range task of the simulation holds them).
+    are unbounded here).
 
     Steps are taken in the velocity coordinates (n) and applied on the manifold
     (``Model.integrate``). With limits, each trial is solved by scipy's bounded trust-region

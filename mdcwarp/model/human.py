@@ -159,22 +159,10 @@ class Model:
         """Indices of DoF (velocity coordinate) ``names``."""
         return _index(names, self.dof_names, "DoF(s)")
 
-    def coord_index(self, names) -> np.ndarray:
-        """Indices of anatomical coordinate ``names``."""
-        return _index(names, self.coord_names, "coordinate(s)")
-
     @property
     def root_dofs(self) -> np.ndarray:
         """(n,) bool: the six floating-root DoFs (all False for a fixed root)."""
         return np.array([s == 0 and self.root == "floating" for s in self.dof_segment])
-
-    @property
-    def root_q(self) -> np.ndarray:
-        """(nq,) bool: the seven floating-root position coordinates (position [m], quaternion)."""
-        out = np.zeros(self.nq, bool)
-        if self.root == "floating":
-            out[:7] = True
-        return out
 
     def neutral_q(self) -> np.ndarray:
         """(nq,) zero pose: upright, feet on the ground plane z = 0, identity quaternions."""

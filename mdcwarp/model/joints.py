@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["quat_mul", "quat_conj", "quat_exp", "quat_log", "quat_to_matrix", "quat_from_matrix",
+__all__ = ["quat_mul", "quat_conj", "quat_exp", "quat_log", "quat_to_matrix",
            "quat_axis_angle", "euler_to_quat", "matrix_to_euler", "integrate", "difference", "neutral_q",
            "q_from_coordinates", "coordinates", "ball_branches", "range_violation"]
 
@@ -65,31 +65,6 @@ def quat_to_matrix(q):
         np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
         np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
         np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
-
-
-def quat_from_matrix(R):
-    """Unit quaternion (w >= 0) of rotation matrices (..., 3, 3)."""
-    R = np.asarray(R, float)
-    shp = R.shape[:-2]
-    R = R.reshape(-1, 3, 3)
-    out = np.empty((R.shape[0], 4))
-    for k, m in enumerate(R):
-        tr = np.trace(m)
-        if tr > 0:
-            s = 2.0 * np.sqrt(tr + 1.0)
-            out[k] = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
-        else:
-            i = int(np.argmax(np.diag(m)))
-            j, l = (i + 1) % 3, (i + 2) % 3
-            s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[l, l])
-            v = np.empty(4)
-            v[0] = (m[l, j] - m[j, l]) / s
-            v[1 + i] = 0.25 * s
-            v[1 + j] = (m[j, i] + m[i, j]) / s
-            v[1 + l] = (m[l, i] + m[i, l]) / s
-            out[k] = v
-    out = np.where(out[:, :1] < 0, -out, out)
-    return out.reshape(shp + (4,))
 
 
 def euler_to_quat(axes, angles):

@@ -15,7 +15,7 @@ import numpy as np
 
 from .joints import matrix_to_euler, quat_axis_angle, quat_mul, quat_to_matrix
 
-__all__ = ["OPENSIM_JOINTS", "opensim_angles"]
+__all__ = ["OPENSIM_JOINTS", "opensim_angles", "opensim_names"]
 
 _X, _Y, _Z = np.eye(3)
 _SEQ_R = np.array([-_Y, _X, _Z])  # OpenSim (Z, X, Y): flexion or tilt, adduction or list, rotation
@@ -48,6 +48,11 @@ _HINGES = (  # OpenSim coordinate: (our coordinate, sign, offset [rad]): OpenSim
 def _ball_quat(model, q, name):
     a = model.ball_qadr[model.ball_names.index(name)]
     return q[..., a:a + 4]
+
+
+def opensim_names(model) -> list[str]:
+    """The OpenSim coordinate names ``opensim_angles`` returns for ``model``, in order."""
+    return opensim_angles(model, model.neutral_q())[0]
 
 
 def opensim_angles(model, q) -> tuple[list[str], np.ndarray]:

@@ -29,7 +29,7 @@ from ..dynamics import kernels as DK
 from ..dynamics.batch import alloc, alloc_work, check_same_topology, upload_models
 from ..fit.initial import start_postures
 from ..model.human import Model
-from ..model.opensim_coordinates import opensim_angles
+from ..model.opensim_coordinates import opensim_angles, opensim_names
 from ..result import Result, frame_metrics, trials_q_true
 from ..types import POSTURE_METRICS, STATUS_NAMES, structs
 from . import allocate
@@ -127,7 +127,7 @@ class Reconstruction:
             S, self.data, data_id, m0.marker_names, self.sim.cutoff_hz, self.sim.max_gap, dev)
         self.C = min(self.sim.chunk, F)
         self.nq = m0.nq
-        self.opensim_names = opensim_angles(m0, m0.neutral_q())[0]
+        self.opensim_names = opensim_names(m0)
         self.rec = allocate.alloc_record(S, T, self.C, n, m0.nq, M, self.L, dev, pad)
         self.prm = allocate.make_params(S, self.dt, self.spf, self.settle_steps, self.sim.qd_limit)
         self.state = allocate.alloc_state(S, T, n, m0.nq, [tr.model for tr in self.trials], dev, pad)
