@@ -50,8 +50,11 @@ class Result:
     conventions (``opensim_names``, ``mdcwarp.model.opensim_coordinates``);
     qd, torque, dq: (T, F, n) [rad/s | m/s, N m | N, rad | m] over the DoFs (``dof_names``); marker_tracked,
     marker_goal: (T, F, M, 3) [m]; marker_error: (T, F, M) [m]; level_error, level_cond: (T, F, L);
-    dq_bound, dq_max, dq_min: (T, F); rank: (T, F); status: (T,) strings; q_true: (T, F, nq) or None;
-    controlled: (T, M) level of each marker (0 = not controlled, 1 = highest).
+    dq_bound, dq_max, dq_min: (T, F); rank: (T, F); status: (T,) strings ('ok', 'recovered': re-seated
+    at least once, 'diverged': frozen before its end); q_true: (T, F, nq) or None; controlled: (T, M)
+    level of each marker (0 = not controlled, 1 = highest); frame_flag: (T, F) uint8
+    (``sim.recovery``: 0 tracked, 1 re-seated or settling after it, 2 diverged); reseats: (T,) int.
+    The metrics (``rms_error``, the job's summary) count only frames flagged 0.
     """
 
     time: np.ndarray
@@ -81,11 +84,19 @@ class Result:
     angles_true: np.ndarray | None = None
     opensim_names: list = field(default_factory=list)
     opensim_angles: np.ndarray | None = None
+    frame_flag: np.ndarray | None = None
+    reseats: np.ndarray | None = None
+
+    def tracked(self) -> np.ndarray:
+        """(T, F) bool: frames the controller tracked (flag 0; all frames where no flags exist)."""
+        if self.frame_flag is None:
+            return np.ones(self.marker_error.shape[:2], bool)
+        return np.asarray(self.frame_flag) == 0
 
     def rms_error(self, t0: float = 0.5, markers=None) -> np.ndarray:
-        """(T, M) RMS marker error [m] over frames with time >= t0 (NaN-aware)."""
+        """(T, M) RMS marker error [m] over the tracked frames (``tracked``) with time >= t0 (NaN-aware)."""
         sel = self.time >= t0
-        e = self.marker_error[:, sel]
+        e = np.where(self.tracked()[:, :, None], self.marker_error, np.nan)[:, sel]
         if markers is not None:
             e = e[..., [self.marker_names.index(m) for m in markers]]
         with np.errstate(invalid="ignore"), warnings.catch_warnings():

@@ -20,7 +20,7 @@ from .model.skeleton import BALL as _BALL
 from .model.skeleton import HINGE as _HINGE
 from .model.skeleton import SLIDE as _SLIDE
 
-__all__ = ["structs", "HINGE", "SLIDE", "BALL", "STATUS_OK", "STATUS_DIVERGED", "STATUS_NAMES", "POSTURE_MASS",
+__all__ = ["structs", "HINGE", "SLIDE", "BALL", "STATUS_OK", "STATUS_DIVERGED", "STATUS_NAMES", "STATUS_RECOVERED", "POSTURE_MASS",
            "POSTURE_JOINT", "POSTURE_METRICS", "KERNEL_CODES"]
 
 HINGE = wp.constant(_HINGE)
@@ -34,8 +34,11 @@ axis; the joint's orientation is a unit quaternion (w, x, y, z) in q at ``ModelA
 STATUS_OK = wp.constant(0)
 """Trial status: running or finished normally."""
 STATUS_DIVERGED = wp.constant(1)
-"""Trial status: a NaN or a joint speed above ``Params.qd_limit``; frozen at its last finite state."""
+"""Trial status: a NaN or a joint speed above its bound (``Goals.qd_bound``); the step freezes the
+trial at its last finite state, and the host re-seats it on the markers (``Reconstruction``)."""
 STATUS_NAMES = {STATUS_OK: "ok", STATUS_DIVERGED: "diverged"}
+STATUS_RECOVERED = "recovered"
+"""Host status of a trial that diverged and was re-seated, and ran to its end."""
 
 POSTURE_MASS = wp.constant(0)
 """Posture null-space metric: A-orthogonal (dynamically consistent) projection only."""
@@ -126,7 +129,8 @@ def _structs(scalar):
         q_nominal: wp.array2d(dtype=scalar)  # (T or 1, nq) nominal posture
         vmax: scalar  # [m/s] saturation of the position-error velocity (Kp/Kv) e
         sr_eps: scalar  # [1] rank cut-off, relative to the level's largest raw Lambda^-1 diagonal
-        sr_damp: scalar  # [1] damping of the task-space inverse, relative to the same diagonal
+        sr_damp: scalar  # [1] largest damping lambda of the task-space inverse, lambda^2 relative to the same diagonal
+        sr_threshold: scalar  # [1] relative singular value below which a level is damped
         post_metric: int  # posture null-space metric: POSTURE_JOINT or POSTURE_MASS
         jl_on: int  # joint-limit task at the top of the hierarchy
         jl_margin: scalar  # [rad] activation margin inside the limits
@@ -181,6 +185,8 @@ def _structs(scalar):
         nframes: wp.array(dtype=wp.int32)  # (D,)
         rate: wp.array(dtype=scalar)  # (D,) [Hz]
         data_id: wp.array(dtype=wp.int32)  # (T,) data item of each trial
+        qd_bound: wp.array2d(dtype=scalar)  # (D, n) [rad/s | m/s] joint speed beyond which a trial has diverged
+        amax: wp.array(dtype=scalar)  # (D,) [m/s^2] bound of each marker's commanded acceleration
 
     @wp.struct
     class State:
@@ -190,6 +196,8 @@ def _structs(scalar):
         qd: wp.array2d(dtype=scalar)  # (T, n) [rad/s | m/s] velocity state (ball: segment-frame angular velocity)
         step: wp.array(dtype=wp.int32)  # (T,) control steps taken (settle phase included)
         status: wp.array(dtype=wp.int32)  # (T,) STATUS_OK / STATUS_DIVERGED
+        stop: wp.array(dtype=wp.int32)  # (T,) a trial waits at this step (the end of the chunk being run)
+        trip: wp.array(dtype=wp.int32)  # (T,) DoF whose speed tripped the divergence test (-1: none)
         model_id: wp.array(dtype=wp.int32)  # (T,) model variant of each trial
 
     @wp.struct
@@ -215,7 +223,6 @@ def _structs(scalar):
         dt: scalar  # [s] control step
         spf: int  # control steps per capture frame
         settle_steps: int  # control steps before time 0 (goals held at the first frame)
-        qd_limit: scalar  # [rad/s | m/s] |qd| above this flags the trial as diverged
 
     # ------------------------------------------------------------------ inverse-kinematics baseline
     @wp.struct

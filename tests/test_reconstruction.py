@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from conftest import ROOT, devices, step_devices
-from mdcwarp.control import PAPER_LEVELS, TaskSpec
+from mdcwarp.control import PAPER_LEVELS, ControllerSettings, TaskSpec
 from mdcwarp.dynamics import Dynamics
 from mdcwarp.fit import tai_chi
 from mdcwarp.model import build_human
@@ -44,7 +44,18 @@ def full_run():
     return model, levels, rec.run(progress=False)
 
 
-def test_determined_joint_error_within_bound_paper_markers(paper_run):
+@pytest.fixture(scope="module")
+def exact_paper_run():
+    """The paper's subsets on the tai chi with the exact dynamically consistent inverse at every
+    level (no damping): the setting eq. 14-17 and their bound are derived for."""
+    model = build_human()
+    data = tai_chi(duration=20.0)
+    rec = Reconstruction(model, data, [Trial(TaskSpec())], device="cpu", dtype="float64",
+                         controller=ControllerSettings(sr_damp=0.0))
+    return model, data, rec.run(progress=False)
+
+
+def test_determined_joint_error_within_bound_paper_markers(exact_paper_run):
     """The paper's four markers, no noise: the joint error the controlled markers determine stays
     within the recorded bound ||Jbar_x|| ||Dx_x|| on >= 99 % of frames after 0.5 s.
 
@@ -54,8 +65,11 @@ def test_determined_joint_error_within_bound_paper_markers(paper_run):
     direction; with four markers the undetermined directions (right arm swivel, pronation,
     wrists, neck, legs) sit at the posture's nominal values, 10-15 degrees from the truth, and
     the curvature of the marker map over that distance exceeds the sub-micrometre tracking error,
-    so the projector taken at q is not the determined error there (see the 41-marker test)."""
-    model, data, res = paper_run
+    so the projector taken at q is not the determined error there (see the 41-marker test).
+    Level 2 is near-singular on this motion (condition number about 4e3): where the default
+    damping acts on it, the joints do not chase its marker error along the weak direction, and the
+    linear bound of the exact inverse no longer describes that error."""
+    model, data, res = exact_paper_run
     frames = np.flatnonzero(res.time >= 0.5)[::4]
     markers = [m for lv in PAPER_LEVELS for m in lv]
     q = res.q[0, frames]
@@ -120,16 +134,17 @@ def test_undetermined_joints_are_named(paper_run):
 
 
 @pytest.mark.parametrize("device", devices())
-def test_diverging_trial_is_flagged_and_frozen_while_the_batch_goes_on(device):
+def test_diverging_trial_is_flagged_and_reseated_while_the_batch_goes_on(device):
     model = build_human()
     data = tai_chi(duration=2.0)
     trials = [Trial(TaskSpec()), Trial(TaskSpec(kp=4e8, kv=1e5)), Trial(TaskSpec(levels=[["LWRA"]]))]
     res = Reconstruction(model, data, trials, device=device, dtype="float32",
                          sim=SimSettings(settle=0.2)).run(progress=False)
-    assert res.status == ["ok", "diverged", "ok"]
+    assert res.status[0] == "ok" and res.status[2] == "ok" and res.status[1] in ("recovered", "diverged")
     assert np.all(np.isfinite(res.q[0])) and np.all(np.isfinite(res.q[2]))
+    assert res.reseats[1] >= 1 and (res.frame_flag[1] != 0).any() and (res.frame_flag[[0, 2]] == 0).all()
     recorded = np.isfinite(res.q[1, :, 0])
-    assert not recorded.all() and np.all(np.isfinite(res.q[1, recorded]))
+    assert np.all(np.isfinite(res.q[1, recorded]))
 
 
 @pytest.mark.parametrize("device", devices())

@@ -1,7 +1,9 @@
 # Direct marker control. Keys and their defaults: SolverConf in mdcwarp/experiment/config.py (from
 # mdcwarp.sim.SimSettings and mdcwarp.control.ControllerSettings, whose docstrings explain each):
 #   dt [s] control step (adjusted to divide the capture period), settle [s], chunk [frames],
-#   cutoff_hz [Hz] (null: interpolate the samples), max_gap [s], vmax [m/s], sr_eps, sr_damp,
-#   posture_metric (joint | mass), joint_limits, qd_limit [rad/s | m/s], init, nominal;
+#   cutoff_hz [Hz] (null: from the data's noise by residual analysis; 0: interpolate the samples),
+#   max_gap [s], vmax [m/s], amax [m/s^2], sr_eps, sr_threshold, sr_damp, posture_metric
+#   (joint | mass), joint_limits, qd_limit [rad/s | m/s] (null: bounds from the data's marker
+#   speeds), divergence_factor, max_reseats, init, nominal;
 #   GPU throughput: kernel_code (auto | native | generic), fast_math, trial_pad [trials]
 name: dmc

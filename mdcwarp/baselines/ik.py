@@ -18,7 +18,7 @@ import warp as wp
 
 from .._warp import init, np_dtype, resolve_device, scalar_type
 from ..data.markerdata import MarkerData
-from ..data.trajectory import spline_goals
+from ..data.trajectory import goal_cutoffs, log_cutoffs, spline_goals
 from ..dynamics import kernels as DK
 from ..dynamics.batch import Dynamics, alloc, alloc_work, check_same_topology, upload_models
 from ..fit.initial import least_squares_posture, rigid_yaw_start
@@ -37,7 +37,8 @@ log = logging.getLogger("mdcwarp")
 class IKSettings:
     """iters: Gauss-Newton iterations per frame (warm start); cold_iters: for the first frame;
     damping: Levenberg-Marquardt diagonal damping (relative); prior: pull toward the previous
-    frame's posture; cutoff_hz: optional low-pass of the targets [Hz]; chunk: frames per launch."""
+    frame's posture; cutoff_hz: low-pass cut-off of the targets [Hz] (None: from the data's noise, 0: none; as
+    ``SimSettings.cutoff_hz``); chunk: frames per launch."""
 
     iters: int = 10
     cold_iters: int = 60
@@ -76,8 +77,10 @@ class InverseKinematics:
         dev = self.device
         tg = np.zeros((len(self.data), self.F, M, 3))
         va = np.zeros((len(self.data), self.F, M), np.uint8)
+        self.cutoffs = goal_cutoffs(self.data, m0.marker_names, self.s.cutoff_hz)
+        log_cutoffs(self.cutoffs)
         for i, d in enumerate(self.data):
-            coef, valid = spline_goals(d, m0.marker_names, self.s.cutoff_hz, max_gap=0.1)
+            coef, valid = spline_goals(d, m0.marker_names, self.cutoffs[i][0], max_gap=0.1)
             tg[i, : d.nframes - 1] = coef[:, :, 0]
             h = 1.0 / d.rate
             tg[i, d.nframes - 1] = sum(coef[-1, :, k] * h ** k for k in range(4))

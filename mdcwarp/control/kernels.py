@@ -16,9 +16,12 @@ Gram-Schmidt (rank revealing, cost r k n) gives the level's new orthonormal dire
 coefficients R of its rows on them, so Lambda^-1_{k|<k} = R^T R; rows whose residual is below
 ``sr_eps`` times the level's largest raw Lambda^-1 diagonal add nothing (singularity robust: rank
 loss, coincident or missing markers never blow up). The level's share of z is the damped
-least-squares solution U~ (R R^T + lambda^2 I)^-1 R e (lambda = ``sr_damp`` x that diagonal; 0
-gives the exact dynamically consistent inverse, and the least-squares one for overdetermined
-levels). On recorded frames the eigenvalues of R R^T (Jacobi) give the condition number of the
+least-squares solution U~ (R R^T + lambda^2 I)^-1 R e: lambda = 0 (the exact dynamically
+consistent inverse, and the least-squares one for overdetermined levels) while the level's
+smallest pivot stays above ``sr_threshold`` (relative singular value), then lambda^2 grows
+smoothly to ``sr_damp``^2 x that diagonal (``damping``; both in Lambda^-1 units, so the result
+does not depend on the body mass). Damping never touches priority: the level's share stays in
+its own new directions, orthogonal to the higher levels'. On recorded frames the eigenvalues of R R^T (Jacobi) give the condition number of the
 kept part of Lambda^-1, reported per level.
 
 The same pass propagates the marker position errors through the hierarchy, which gives the
@@ -56,7 +59,7 @@ from . import linalg
 from .linalg import GENERIC_LOOPS, dot_rows, jacobi_eigvals
 
 __all__ = ["get", "FUNCTIONS", "JACOBI_TOL", "add_path", "begin", "servo", "finish", "error_estimate", "project_off_basis",
-           "resolve_level", "joint_limit_level", "posture"]
+           "damping", "resolve_level", "joint_limit_level", "posture"]
 
 
 @wp.func
@@ -93,8 +96,9 @@ def begin(mdl: Any, t: int, c: Any):
 
 
 @wp.func
-def servo(x: Any, xd: Any, xg: Any, vg: Any, ag: Any, kp: Any, kv: Any, vmax: Any):
-    """xdd* = ag + kv (vg - xd) + kp (xg - x), with kp/kv (xg - x) saturated at vmax [m/s]."""
+def servo(x: Any, xd: Any, xg: Any, vg: Any, ag: Any, kp: Any, kv: Any, vmax: Any, amax: Any):
+    """xdd* = ag + kv (vg - xd) + kp (xg - x), with kp/kv (xg - x) saturated at vmax [m/s] and
+    |xdd*| at amax [m/s^2] (direction kept)."""
     zero = type(kv)(0.0)
     e = xg - x
     out = ag + e * kp + (vg - xd) * kv
@@ -104,6 +108,9 @@ def servo(x: Any, xd: Any, xg: Any, vg: Any, ag: Any, kp: Any, kv: Any, vmax: An
         if nv > vmax:
             vc = vc * (vmax / nv)
         out = ag + (vg + vc - xd) * kv
+    na = wp.length(out)
+    if na > amax:
+        out = out * (amax / na)
     return out
 
 @wp.func
@@ -159,6 +166,23 @@ def project_off_basis(y: wp.array(dtype=Any), U: wp.array2d(dtype=Any), nb: int,
 
 
 @wp.func
+def damping(piv2: Any, ref: Any, sr_damp: Any, sr_threshold: Any):
+    """lambda^2 of a level's damped least-squares inverse, in the units of Lambda^-1 (so that the
+    task accelerations do not change when the body mass does): 0 while the smallest squared pivot
+    ``piv2`` of the projected rows is at least sr_threshold^2 x ``ref`` (the largest raw Lambda^-1
+    diagonal; the level is well conditioned and solved exactly), then growing smoothly to
+    sr_damp^2 x ``ref`` as the pivot goes to 0 (variable damping in the manner of Nakamura and
+    Hanafusa, and Chiaverini's singularity-robust task priority)."""
+    zero = type(ref)(0.0)
+    eps2 = sr_threshold * sr_threshold * ref
+    lam2 = zero
+    if piv2 < eps2:
+        u = piv2 / eps2
+        lam2 = sr_damp * sr_damp * ref * (type(ref)(1.0) - u)
+    return lam2
+
+
+@wp.func
 def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jacobi_tol: Any,
                   dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
                   cho_solve: wp.Function, gram_rhs: wp.Function):
@@ -210,6 +234,7 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
     cut = wp.max(tasks.sr_eps * ref, tiny)
     Rc = c.Rc[t]
     k = int(0)
+    piv2 = ref  # smallest squared pivot taken: a cheap upper bound of the level's smallest eigenvalue
     for it in range(r):
         p = int(-1)
         best = cut
@@ -230,6 +255,7 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
         ulo[nb0 + k] = plo
         uhi[nb0 + k] = phi
         Rc[k, p] = sq
+        piv2 = wp.min(piv2, sq * sq)
         rn[p] = zero  # the pivot row is not read again (the level clears its rows at the end)
         mgs_rows(Jr, r, p, rn, Rc[k], Un, sup, plo, phi, rlo, rhi, 1)
         k += 1
@@ -243,9 +269,9 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
         gram_rhs(Rc, k, r, G, c.eacc[t], c.epos[t], ya, yp)
         cholesky(G, E, k, zero)
         cho_solve(E, k, yp)
-        lam = tasks.sr_damp * ref
-        if lam > zero:
-            cholesky(G, Vm, k, lam * lam)
+        lam2 = damping(piv2, ref, tasks.sr_damp, tasks.sr_threshold)
+        if lam2 > zero:
+            cholesky(G, Vm, k, lam2)
             cho_solve(Vm, k, ya)
         else:
             cho_solve(E, k, ya)
@@ -442,7 +468,7 @@ def posture(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any
 
 
 FUNCTIONS = tuple(getattr(linalg, n) for n in linalg.__all__ if n != "GENERIC_LOOPS") + (
-    add_path, begin, servo, finish, error_estimate, project_off_basis, resolve_level, range_target, range_row, joint_limit_level,
+    add_path, begin, servo, finish, error_estimate, project_off_basis, damping, resolve_level, range_target, range_row, joint_limit_level,
     posture)
 """Every controller function (``get`` returns them with the build's loops and solves)."""
 

@@ -7,7 +7,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["TaskSpec", "ControllerSettings", "PAPER_LEVELS", "pack_tasks"]
+__all__ = ["TaskSpec", "ControllerSettings", "PAPER_LEVELS", "pack_tasks", "acceleration_bounds", "ACC_FACTOR",
+           "ACC_FLOOR"]
+
+ACC_FACTOR = 5.0
+"""Commanded marker accelerations are bounded at this many times the data's own (``acceleration_bounds``)."""
+ACC_FLOOR = 10.0
+"""[m/s^2] the data's acceleration taken as at least this (slow motion still needs room to correct)."""
 
 PAPER_LEVELS = (("RSHO", "LWRA"), ("LELB", "RWRA"))
 """Demircan et al.'s hierarchy: {right shoulder, left wrist} at level 1, {left elbow, right wrist} at level 2."""
@@ -72,7 +78,15 @@ class ControllerSettings:
     Attributes:
         vmax: [m/s] saturation of the velocity the position error may command (Kp/Kv e).
         sr_eps: eigenvalues of a level's Lambda^-1 below sr_eps x its largest raw diagonal are dropped.
-        sr_damp: relative damping lambda of the task-space inverse (sigma / (sigma^2 + lambda^2)).
+        sr_damp: largest damping of a level's task-space inverse (sigma / (sigma^2 + lambda^2),
+            lambda^2 = sr_damp^2 x the level's largest raw Lambda^-1 diagonal, so relative and
+            independent of the body mass); reached as the level's smallest pivot goes to 0.
+        sr_threshold: relative singular value (pivot over the square root of that diagonal)
+            below which damping starts; above it the level is solved exactly (strict priority).
+        amax: [m/s^2] bound of each marker's commanded acceleration xdd* (feed-forward plus
+            feedback), so that a jumping goal cannot ask for more than a body can do; None
+            (default): per data item, ``ACC_FACTOR`` x the 99.9th percentile of its smoothed
+            goal accelerations (at least ``ACC_FLOOR``).
         posture_metric: metric of the posture's null-space projection: 'joint' (Euclidean in
             joint coordinates: the null-space motion closest to the posture PD; default) or
             'mass' (A-metric, dynamically consistent; light distal joints then absorb the
@@ -84,7 +98,9 @@ class ControllerSettings:
 
     vmax: float = 1.0
     sr_eps: float = 1e-5
-    sr_damp: float = 1e-2
+    sr_damp: float = 0.05
+    sr_threshold: float = 0.03
+    amax: float | None = None
     posture_metric: str = "joint"
     joint_limits: bool = False
     jl_margin: float = 0.02
@@ -128,3 +144,18 @@ def pack_tasks(specs: Sequence[TaskSpec], marker_names: Sequence[str]):
         pkv[t] = s.posture_kv
     return dict(slot_marker=slot, level_start=start, n_levels=nlev, kp=kp, kv=kv, post_kp=pkp, post_kv=pkv,
                 widest=widest, L=L)
+
+
+def acceleration_bounds(coef: np.ndarray, valid: np.ndarray, amax: float | None) -> np.ndarray:
+    """(D,) [m/s^2] bound of the commanded marker accelerations per data item: ``amax`` if given,
+    else ACC_FACTOR x the 99.9th percentile of the goal accelerations at the capture frames
+    (``coef`` (D, F - 1, M, 4, 3) goal splines, ``valid`` (D, F, M)), at least ACC_FACTOR x ACC_FLOOR."""
+    D = coef.shape[0]
+    if amax is not None:
+        return np.full(D, float(amax))
+    out = np.empty(D)
+    for d in range(D):
+        ok = valid[d, :-1] & valid[d, 1:]
+        acc = 2.0 * np.linalg.norm(coef[d, :, :, 2], axis=-1)[ok]
+        out[d] = ACC_FACTOR * max(float(np.percentile(acc, 99.9)) if acc.size else 0.0, ACC_FLOOR)
+    return out

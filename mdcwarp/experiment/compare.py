@@ -17,7 +17,7 @@ from dataclasses import replace
 import numpy as np
 
 from .opensim_ik import opensim_available, run_opensim_ik
-from .track import build_job, job_config, make_solver
+from .track import build_job, job_config, make_solver, strict_json
 
 __all__ = ["run_compare", "solver_metrics"]
 
@@ -120,6 +120,6 @@ def run_compare(cfg, outdir: str, config_yaml: str = "") -> dict:
                  "(%d coordinates), %.0f frames/s", r["markers"], r["rms_mm"], r["max_mm"], r["jerk_rms_deg_s3"],
                  r["coordinates"], r["frames_per_second"])
     with open(os.path.join(outdir, "compare.json"), "w") as f:
-        json.dump(metrics, f, indent=1)
+        json.dump(strict_json(metrics), f, indent=1, allow_nan=False)
     _plot(metrics, outdir)
     return metrics

@@ -78,9 +78,13 @@ class SolverConf:
     vmax: float = ControllerSettings.vmax
     sr_eps: float = ControllerSettings.sr_eps
     sr_damp: float = ControllerSettings.sr_damp
+    sr_threshold: float = ControllerSettings.sr_threshold
+    amax: Optional[float] = ControllerSettings.amax  # noqa: UP045
     posture_metric: str = ControllerSettings.posture_metric
     joint_limits: bool = ControllerSettings.joint_limits
-    qd_limit: float = SimSettings.qd_limit
+    qd_limit: Optional[float] = SimSettings.qd_limit  # noqa: UP045
+    divergence_factor: float = SimSettings.divergence_factor
+    max_reseats: int = SimSettings.max_reseats
     init: str = SimSettings.init
     nominal: str = SimSettings.nominal
     kernel_code: str = SimSettings.kernel_code

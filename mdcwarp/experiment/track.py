@@ -92,17 +92,31 @@ def _marker_metrics(e: np.ndarray, lev: np.ndarray, names) -> dict:
         d["rms_controlled_mm"] = float(1e3 * np.sqrt(np.nanmean(rms[lev > 0] ** 2)))
         d["rms_all_mm"] = float(1e3 * np.sqrt(np.nanmean(rms ** 2)))
         d["rms_marker_mm"] = {names[i]: float(1e3 * rms[i]) for i in np.flatnonzero(lev > 0)}
-        d["max_error_mm"] = float(1e3 * np.nanmax(e[:, lev > 0]))
+        ctrl = e[:, lev > 0]
+        d["max_error_mm"] = float(1e3 * np.nanmax(ctrl)) if ctrl.size else float("nan")
+    return d
+
+
+def _frames(d: dict, flags: np.ndarray, reseats: int) -> dict:
+    """The trial's recovery record: re-seats, and the share of frames its metrics cover."""
+    d["reseats"] = int(reseats)
+    d["frames_flagged"] = int((flags != 0).sum())
+    d["frames_tracked_fraction"] = float((flags == 0).mean()) if flags.size else 1.0
     return d
 
 
 def summarize(result) -> dict:
-    """Per-trial summary metrics after 0.5 s: RMS error [mm] of the controlled markers per level,
-    of each controlled marker, of all markers; joint RMS error against truth [rad | m] where known."""
-    sel = result.time >= 0.5
+    """Per-trial summary metrics after 0.5 s over the tracked frames (``Result.tracked``; frames
+    flagged re-seated or diverged are excluded and counted): RMS error [mm] of the controlled
+    markers per level, of each controlled marker, of all markers; joint RMS error against truth
+    [rad | m] where known."""
     out = []
+    tracked = result.tracked()
     for t in range(len(result.trials)):
+        sel = (result.time >= 0.5) & tracked[t]
         d = {"trial": t, "status": result.status[t], "hierarchy": hierarchy_label(result.trials[t].tasks.levels)}
+        flags = np.zeros(len(result.time), np.uint8) if result.frame_flag is None else result.frame_flag[t]
+        _frames(d, flags, 0 if result.reseats is None else result.reseats[t])
         d.update(_marker_metrics(result.marker_error[t, sel], result.controlled[t], result.marker_names))
         if result.angles_true is not None:
             with np.errstate(invalid="ignore"), warnings.catch_warnings():
@@ -112,6 +126,24 @@ def summarize(result) -> dict:
         d["params"] = result.trials[t].params
         out.append(d)
     return {"trials": out, "info": result.info}
+
+
+def strict_json(obj):
+    """``obj`` with every NaN or infinite float as None (JSON ``null``: strict parsers reject NaN),
+    numpy scalars and arrays as Python values."""
+    if isinstance(obj, dict):
+        return {str(k): strict_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict_json(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return strict_json(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
 
 
 def build_job(cfg):
@@ -182,11 +214,14 @@ def summarize_file(path: str, meta) -> dict:
 
     rows = []
     with h5py.File(path, "r") as f:
-        sel = f["time"][()] >= 0.5
+        late = f["time"][()] >= 0.5
         lev_all = f["controlled_level"][()]
         names = [m.decode() if isinstance(m, bytes) else m for m in f["marker"][()]]
         for t in range(lev_all.shape[0]):
+            flags = f["frame_flag"][t]
+            sel = late & (flags == 0)
             d = {"trial": t, "status": meta.status[t], "hierarchy": hierarchy_label(meta.trials[t].tasks.levels)}
+            _frames(d, flags, f["reseats"][t] if "reseats" in f else 0)
             d.update(_marker_metrics(f["marker_error"][t][sel], lev_all[t], names))
             d["params"] = meta.trials[t].params
             rows.append(d)
@@ -244,10 +279,11 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
         write_result(path, result, config_yaml, attrs=attrs)
         summary = summarize(result)
     rows = summary["trials"]
-    best = min((r for r in rows if r["status"] == "ok"), key=lambda r: r["rms_controlled_mm"], default=None)
+    best = min((r for r in rows if r["status"] == "ok" and np.isfinite(r["rms_controlled_mm"])),
+               key=lambda r: r["rms_controlled_mm"], default=None)
     summary["best"] = best
     with open(os.path.join(outdir, "summary.json"), "w") as f:
-        json.dump(summary, f, indent=1)
+        json.dump(strict_json(summary), f, indent=1, allow_nan=False)
     figs = []
     pt = int(cfg.plot_trial) if best is None or len(rows) == 1 else best["trial"]
     if result is None:  # streamed: the figures read their trial back from the file
@@ -284,6 +320,11 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
         figs.append(animate_trial(result, frames, segments, model.segment_parent,
                                   os.path.join(outdir, f"motion_trial{pt}.gif"), k, fps))
     ok = sum(r["status"] == "ok" for r in rows)
+    recovered = sum(r["status"] == "recovered" for r in rows)
+    diverged = sum(r["status"] == "diverged" for r in rows)
+    if recovered or diverged:
+        log.warning("%d trial(s) re-seated after diverging and %d frozen (their metrics exclude the flagged frames: "
+                    "summary.json frames_flagged, results frame_flag)", recovered, diverged)
     log.info("%d/%d trial(s) ok; %.1f s wall for %d trial(s) (%.3g s per trial-step, compile %.1f s)", ok, len(rows),
              result.info["wall_time"], len(rows), result.info["seconds_per_trial_step"], result.info["compile_time"])
     if best is not None:

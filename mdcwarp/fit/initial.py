@@ -14,7 +14,10 @@ from ..dynamics.batch import Dynamics
 from ..model.joints import quat_axis_angle
 from ..model.skeleton import BALL, FIT_RANGE
 
-__all__ = ["least_squares_posture", "rigid_yaw_start", "start_postures"]
+__all__ = ["least_squares_posture", "rigid_yaw_start", "start_postures", "CONTROLLED_WEIGHT"]
+
+CONTROLLED_WEIGHT = 100.0
+"""Weight of a controlled marker against an uncontrolled one in the default ('lsq') start fit."""
 
 
 def least_squares_posture(dyn: Dynamics, targets: np.ndarray, weights: np.ndarray, q0: np.ndarray,
@@ -186,18 +189,24 @@ def start_postures(models, trials, first_goals: np.ndarray, first_valid: np.ndar
         dyn = Dynamics(models, trials=len(uniq), model_id=[k[0] for k in uniq], dtype="float64", device=device)
         targets = first_goals[[k[1] for k in uniq]]  # (U, M, 3)
         use = first_valid[[k[1] for k in uniq]].copy()  # (U, M)
+        controlled = np.zeros_like(use)
+        for u, t in enumerate(first):
+            tr = trials[t]
+            controlled[u, [m0.marker_names.index(m) for lev in tr.tasks.levels for m in lev]] = True
+        weights = use.astype(float)
         if init in ("nominal", "lsq_controlled"):
-            controlled = np.zeros_like(use)
-            for u, t in enumerate(first):
-                tr = trials[t]
-                controlled[u, [m0.marker_names.index(m) for lev in tr.tasks.levels for m in lev]] = True
             use &= controlled
+            weights = use.astype(float)
+        else:  # every marker places the joints; the controlled ones weigh most, so that the
+            # hierarchy starts on its goals (a start error there is corrected at full gain, often
+            # through the weakest direction of a level)
+            weights = weights * np.where(controlled, CONTROLLED_WEIGHT, 1.0)
         if m0.root == "floating":  # turn and move the root onto the markers used (rigid, about the vertical)
             q = rigid_yaw_start(dyn, targets, use.astype(float))
         if init != "nominal":
-            q, rms = least_squares_posture(dyn, targets, use.astype(float), q)
+            q, rms = least_squares_posture(dyn, targets, weights, q)
             if log is not None:
-                log.info("start posture: least squares on the first frame (%s markers), RMS residual %.2f mm (median "
-                         "over %d distinct start(s))", "controlled" if init == "lsq_controlled" else "all present",
+                log.info("start posture: least squares on the first frame (%s markers), weighted RMS residual %.2f mm (median "
+                         "over %d distinct start(s))", "controlled" if init == "lsq_controlled" else f"all present, the controlled x{CONTROLLED_WEIGHT:g}",
                          1e3 * float(np.median(rms)), len(uniq))
     return q[[uniq.index(k) for k in keys]], rms

@@ -46,6 +46,9 @@ VARIABLES = {
     "dq_max": (("trial", "time"), "rad | m", "max over joints of dq"),
     "dq_min": (("trial", "time"), "rad | m", "min over joints of dq"),
     "rank": (("trial", "time"), "1", "task-space rank taken by the marker levels"),
+    "frame_flag": (("trial", "time"), "1", "0: tracked, 1: re-seated on the markers (or settling after it), "
+                   "2: diverged (tripped, missed or frozen); metrics exclude frames not 0"),
+    "reseats": (("trial",), "1", "times the trial diverged and was re-seated on the markers"),
     "controlled_level": (("trial", "marker"), "1", "priority level of each marker (0: not controlled)"),
 }
 
@@ -61,7 +64,7 @@ def _versions() -> dict:
 
 
 FRAME_VARIABLES = ("q", "angles", "opensim_angles", "qd", "torque", "dq", "marker_goal", "marker_tracked", "marker_error", "level_error",
-                   "level_cond", "dq_bound", "dq_max", "dq_min", "rank")
+                   "level_cond", "dq_bound", "dq_max", "dq_min", "rank", "frame_flag")
 """Variables with a time axis: written chunk by chunk while a run streams."""
 
 
@@ -109,10 +112,11 @@ class ResultWriter:
         for name in FRAME_VARIABLES:
             dims, units, desc = VARIABLES[name]
             shape = tuple(sizes[d] for d in dims)
-            dt = np.int32 if name == "rank" else fdt
+            integer = name in ("rank", "frame_flag")
+            dt = {"rank": np.int32, "frame_flag": np.uint8}.get(name, fdt)
             chunks = (1, min(F, chunk_frames)) + shape[2:]
             ds = f.create_dataset(name, shape=shape, dtype=dt, chunks=chunks, compression=compression,
-                                  fillvalue=0 if name == "rank" else np.nan)
+                                  fillvalue=0 if integer else np.nan)
             self._describe(ds, dims, units, desc)
 
     def _describe(self, ds, dims, units, desc):
@@ -148,7 +152,12 @@ class ResultWriter:
         self._describe(ds, dims, units, desc)
         st = f.create_dataset("status", data=np.array(result.status, dtype=object), dtype=str_t)
         st.dims[0].attach_scale(f["trial"])
-        st.attrs["long_name"] = "trial outcome (ok / diverged)"
+        st.attrs["long_name"] = "trial outcome (ok / recovered: re-seated at least once / diverged: frozen)"
+        reseats = getattr(result, "reseats", None)
+        dims, units, desc = VARIABLES["reseats"]
+        ds = f.create_dataset("reseats", data=np.zeros(len(result.status), np.int32) if reseats is None
+                              else np.asarray(reseats, np.int32))
+        self._describe(ds, dims, units, desc)
         keys = sorted({k for tr in result.trials for k in tr.params})
         for k in keys:  # sweep parameters: one variable per key, on the trial axis
             vals = [tr.params.get(k) for tr in result.trials]

@@ -42,6 +42,7 @@ def upload_tasks(S, packed: dict, model: Model, ctrl: ControllerSettings, nomina
     tk.post_mask = wp.array(mask.astype(nd), dtype=s, device=device)
     tk.q_nominal = wp.array(model.neutral_q()[None].astype(nd), dtype=s, device=device)
     tk.vmax, tk.sr_eps, tk.sr_damp = s(ctrl.vmax), s(ctrl.sr_eps), s(ctrl.sr_damp)
+    tk.sr_threshold = s(ctrl.sr_threshold)
     tk.post_metric = int(POSTURE_METRICS[ctrl.posture_metric])
     tk.jl_on, tk.jl_margin, tk.jl_kp, tk.jl_kv = int(ctrl.joint_limits), s(ctrl.jl_margin), s(ctrl.jl_kp), s(ctrl.jl_kv)
     return tk
@@ -80,17 +81,20 @@ def alloc_controller_work(S, T: int, R: int, n: int, joint_posture: bool, device
     return cw
 
 
-def upload_goals(S, data: Sequence, data_id: np.ndarray, marker_names: list, cutoff_hz, max_gap: float,
-                 device: str):
-    """``Goals``: every data item splined onto the model's marker list. Returns (goals, valid
-    (D, F, M) bool, first-frame goal positions (D, M, 3) [m])."""
+def upload_goals(S, data: Sequence, data_id: np.ndarray, marker_names: list, cutoffs: Sequence, max_gap: float,
+                 qd_bound: np.ndarray, amax: np.ndarray, device: str):
+    """``Goals``: every data item splined onto the model's marker list, low-passed at its cut-off
+    (``cutoffs``, one [Hz] or None per item, ``goal_cutoffs``), with the joint speed bounds
+    ``qd_bound`` (D, n) [rad/s | m/s] of the divergence test and the acceleration bounds ``amax``
+    (D,) [m/s^2]. Returns (goals, valid (D, F, M)
+    bool, coefficients (D, F - 1, M, 4, 3))."""
     nd = np_dtype(S.scalar)
     F = max(d.nframes for d in data)
     M = len(marker_names)
     coef = np.zeros((len(data), F - 1, M, 4, 3), nd)
     valid = np.zeros((len(data), F, M), np.uint8)
     for i, d in enumerate(data):
-        cf, v = spline_goals(d, marker_names, cutoff_hz, max_gap)
+        cf, v = spline_goals(d, marker_names, cutoffs[i], max_gap)
         coef[i, : d.nframes - 1] = cf
         valid[i, : d.nframes] = v
     g = S.Goals()
@@ -99,7 +103,9 @@ def upload_goals(S, data: Sequence, data_id: np.ndarray, marker_names: list, cut
     g.nframes = wp.array(np.array([d.nframes for d in data], np.int32), dtype=wp.int32, device=device)
     g.rate = wp.array(np.array([d.rate for d in data], nd), dtype=S.scalar, device=device)
     g.data_id = wp.array(np.asarray(data_id, np.int32), dtype=wp.int32, device=device)
-    return g, valid.astype(bool), coef[:, 0, :, 0, :]
+    g.qd_bound = wp.array(np.asarray(qd_bound, nd), dtype=S.scalar, device=device)
+    g.amax = wp.array(np.asarray(amax, nd), dtype=S.scalar, device=device)
+    return g, valid.astype(bool), coef
 
 
 def alloc_record(S, T: int, C: int, n: int, nq: int, M: int, L: int, device: str, pad: int):
@@ -119,12 +125,11 @@ def alloc_record(S, T: int, C: int, n: int, nq: int, M: int, L: int, device: str
     return rec
 
 
-def make_params(S, dt: float, spf: int, settle_steps: int, qd_limit: float):
+def make_params(S, dt: float, spf: int, settle_steps: int):
     prm = S.Params()
     prm.dt = S.scalar(dt)
     prm.spf = spf
     prm.settle_steps = settle_steps
-    prm.qd_limit = S.scalar(qd_limit)
     return prm
 
 
@@ -134,5 +139,7 @@ def alloc_state(S, T: int, n: int, nq: int, model_id: np.ndarray, device: str, p
     st.qd = alloc((T, n), S.scalar, device, pad=pad)
     st.step = wp.zeros(T, dtype=wp.int32, device=device)
     st.status = wp.zeros(T, dtype=wp.int32, device=device)
+    st.stop = wp.zeros(T, dtype=wp.int32, device=device)
+    st.trip = wp.full(T, -1, dtype=wp.int32, device=device)
     st.model_id = wp.array(np.asarray(model_id, np.int32), dtype=wp.int32, device=device)
     return st

@@ -90,7 +90,7 @@ def clock(t: int, st: Any, g: Any, rec: Any, prm: Any):
     d = g.data_id[t]
     last = prm.settle_steps + (g.nframes[d] - 1) * prm.spf
     k = st.step[t]
-    active = int(st.status[t] == STATUS_OK and k <= last)
+    active = int(st.status[t] == STATUS_OK and k <= last and k < st.stop[t])
     time = type(prm.dt)(k - prm.settle_steps) * prm.dt
     slot = int(-1)
     kk = k - prm.settle_steps
@@ -109,22 +109,26 @@ def step_dynamics(mdl: Any, v: int, t: int, st: Any, w: Any, ltdl_inplace: wp.Fu
 
 
 @wp.func
-def advance(mdl: Any, t: int, st: Any, w: Any, c: Any, prm: Any, torque: wp.array(dtype=Any), ltdl_solve: wp.Function):
+def advance(mdl: Any, t: int, st: Any, w: Any, c: Any, g: Any, prm: Any, torque: wp.array(dtype=Any),
+            ltdl_solve: wp.Function):
     """The simulated model: forward dynamics of the commanded torque (``ltdl_solve``: the build's
-    solve), semi-implicit Euler, and the divergence check (a trial with a NaN or a runaway speed
-    is frozen)."""
+    solve), semi-implicit Euler, and the divergence test: a NaN, or a joint speed beyond its
+    bound from the data's marker speeds (``Goals.qd_bound``), freezes the trial at its last
+    finite state and names the DoF (``State.trip``)."""
     n = mdl.n
     qdd = c.qdd[t]
+    d = g.data_id[t]
     for i in range(n):
         qdd[i] = torque[i] - w.bias[t, i]
     ltdl_solve(mdl, w.L[t], qdd)
-    bad = int(0)
+    bad = int(-1)
     for i in range(n):
         nqd = st.qd[t, i] + prm.dt * qdd[i]
-        if not wp.isfinite(nqd) or wp.abs(nqd) > prm.qd_limit:
-            bad = 1
-    if bad != 0:
+        if not wp.isfinite(nqd) or wp.abs(nqd) > g.qd_bound[d, i]:
+            bad = i
+    if bad >= 0:
         st.status[t] = STATUS_DIVERGED  # frozen at the last finite state
+        st.trip[t] = bad
     else:
         for i in range(n):
             st.qd[t, i] = st.qd[t, i] + prm.dt * qdd[i]
@@ -190,7 +194,7 @@ def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: An
                     for k in range(3):
                         c.rlo[t, r + k] = lo
                         c.rhi[t, r + k] = hi
-                    acc = servo(x, xd, xg, vg, ag, kp, kv, tasks.vmax)
+                    acc = servo(x, xd, xg, vg, ag, kp, kv, tasks.vmax, g.amax[d])
                     e = xg - x
                     e2 += wp.dot(e, e)
                     ne += 1
@@ -269,7 +273,7 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
                 control(mdl, v, t, d, time, slot, 1, refresh, st, w, c, tasks, g, rec, torque)
                 if slot >= 0:
                     record(mdl, v, t, d, time, slot, st, w, c, g, rec, torque, unwhiten)
-                advance(mdl, t, st, w, c, prm, torque, ltdl_solve)
+                advance(mdl, t, st, w, c, g, prm, torque, ltdl_solve)
 
     # The same step as four kernels per control step (SPLIT_KERNELS): each stage gets its own
     # register allocation (fused, the native straight-line solves spill on a GPU).
@@ -307,7 +311,7 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
         if active != 0:
             if slot >= 0:
                 record(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, g, rec, c.torque[t], unwhiten)
-            advance(mdl, t, st, w, c, prm, c.torque[t], ltdl_solve)
+            advance(mdl, t, st, w, c, g, prm, c.torque[t], ltdl_solve)
 
     @wp.kernel(enable_backward=False, module="unique")
     def controller_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,

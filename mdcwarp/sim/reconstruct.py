@@ -23,17 +23,20 @@ import numpy as np
 import warp as wp
 
 from .._warp import init, np_dtype, resolve_device, scalar_type
-from ..control.tasks import ControllerSettings, TaskSpec, pack_tasks
+from ..control.tasks import ControllerSettings, TaskSpec, acceleration_bounds, pack_tasks
 from ..data.markerdata import MarkerData
+from ..data.trajectory import goal_cutoffs, log_cutoffs
 from ..dynamics import kernels as DK
 from ..dynamics.batch import alloc, alloc_work, check_same_topology, upload_models
 from ..fit.initial import start_postures
 from ..model.human import Model
 from ..model.opensim_coordinates import opensim_angles, opensim_names
+from ..model.skeleton import SLIDE
 from ..result import Result, frame_metrics, trials_q_true
-from ..types import POSTURE_METRICS, STATUS_NAMES, structs
+from ..types import POSTURE_METRICS, STATUS_DIVERGED, STATUS_NAMES, STATUS_OK, STATUS_RECOVERED, structs
 from . import allocate
 from .plan import LaunchPlan
+from .recovery import FLAG_LOST, FLAG_RESEATED, RESEAT_SETTLE, reseat, speed_bounds
 from .settings import SimSettings, Trial
 
 __all__ = ["Reconstruction", "reconstruct"]
@@ -80,10 +83,12 @@ class Reconstruction:
         c = self.ctrl
         if c.posture_metric not in POSTURE_METRICS:
             raise ValueError(f"controller.posture_metric={c.posture_metric!r}: use one of {', '.join(POSTURE_METRICS)}")
-        for name in ("vmax", "sr_eps", "sr_damp", "jl_margin", "jl_kp", "jl_kv"):
+        for name in ("vmax", "sr_eps", "sr_damp", "sr_threshold", "amax", "jl_margin", "jl_kp", "jl_kv"):
             v = getattr(c, name)
-            if not np.isfinite(v) or v < 0 or (name == "vmax" and v == 0):
-                raise ValueError(f"controller.{name}={v!r} must be finite and {'> 0' if name == 'vmax' else '>= 0'}")
+            if v is None and name == "amax":
+                continue
+            if not np.isfinite(v) or v < 0 or (name in ("vmax", "amax") and v == 0):
+                raise ValueError(f"controller.{name}={v!r} must be finite and {'> 0' if name in ('vmax', 'amax') else '>= 0'}")
         for i, tr in enumerate(self.trials):
             if not 0 <= tr.model < len(self.models):
                 raise ValueError(f"trial {i}: model index {tr.model} out of range ({len(self.models)} variant(s))")
@@ -123,13 +128,19 @@ class Reconstruction:
         self.tasks = allocate.upload_tasks(S, packed, m0, self.ctrl, self.sim.nominal, dev)
         self.cwork = allocate.alloc_controller_work(S, T, R, n, self.ctrl.posture_metric == "joint", dev, pad)
         data_id = np.array([tr.data for tr in self.trials], np.int32)
-        self.goals, self.goal_valid, self._first_goals = allocate.upload_goals(
-            S, self.data, data_id, m0.marker_names, self.sim.cutoff_hz, self.sim.max_gap, dev)
+        self.cutoffs = goal_cutoffs(self.data, m0.marker_names, self.sim.cutoff_hz)
+        log_cutoffs(self.cutoffs)
+        self.goals, self.goal_valid, self.goal_coef = allocate.upload_goals(
+            S, self.data, data_id, m0.marker_names, [fc for fc, _ in self.cutoffs], self.sim.max_gap,
+            np.full((len(self.data), n), np.inf), np.zeros(len(self.data)), dev)  # the bounds: below and in reset()
+        self.amax = acceleration_bounds(self.goal_coef, self.goal_valid, self.ctrl.amax)
+        self.goals.amax = wp.array(self.amax.astype(self.dtype), dtype=self.scalar, device=dev)
+        self._first_goals = self.goal_coef[:, 0, :, 0, :]
         self.C = min(self.sim.chunk, F)
         self.nq = m0.nq
         self.opensim_names = opensim_names(m0)
         self.rec = allocate.alloc_record(S, T, self.C, n, m0.nq, M, self.L, dev, pad)
-        self.prm = allocate.make_params(S, self.dt, self.spf, self.settle_steps, self.sim.qd_limit)
+        self.prm = allocate.make_params(S, self.dt, self.spf, self.settle_steps)
         self.state = allocate.alloc_state(S, T, n, m0.nq, [tr.model for tr in self.trials], dev, pad)
         self.reset()
 
@@ -164,6 +175,13 @@ class Reconstruction:
         self.state.qd.zero_()
         self.state.step.zero_()
         self.state.status.zero_()
+        self.state.stop.fill_(np.iinfo(np.int32).max)  # run() sets it chunk by chunk
+        self.state.trip.fill_(-1)
+        first = [next(t for t, tr in enumerate(self.trials) if tr.data == d) if any(tr.data == d for tr in self.trials)
+                 else 0 for d in range(len(self.data))]
+        self.qd_bound = speed_bounds(self.models, [self.trials[t].model for t in first], q0[first], self.goal_coef,
+                                     self.goal_valid, self.sim.divergence_factor, self.sim.qd_limit)
+        self.goals.qd_bound = wp.array(self.qd_bound.astype(self.dtype), dtype=self.scalar, device=self.device)
 
     # ------------------------------------------------------------------ running
     def run(self, progress: bool = True, sink: Callable[[int, int, dict], None] | None = None,
@@ -189,15 +207,18 @@ class Reconstruction:
         self.plan.load()  # compile (or load from the cache) what run() launches, before the clock starts
         t_compile = _time.perf_counter() - t_compile
         t_start = _time.perf_counter()
+        self.frame_flag = np.zeros((T, F), np.uint8)
+        self.reseats = np.zeros(T, np.int32)
+        self._frozen = np.zeros(T, bool)
         if self.settle_steps:
-            self.advance(self.settle_steps)
+            self.run_until(self.settle_steps)
         nchunks = (F + C - 1) // C
         for ci in range(nchunks):
             f0, f1 = ci * C, min(F, (ci + 1) * C)
             for name, _ in allocate.RECORD_FIELDS:
                 getattr(self.rec, name).fill_(0 if name == "rank" else float("nan"))
-            self.advance(C * self.spf)
-            chunk = {}
+            self.run_until(self.settle_steps + f1 * self.spf)
+            chunk = {"frame_flag": self.frame_flag[:, f0:f1].copy()}
             for name, key in allocate.RECORD_FIELDS:
                 a = getattr(self.rec, name).numpy()[:, : f1 - f0]
                 if out is not None:
@@ -217,6 +238,9 @@ class Reconstruction:
                 log.info("frames %d/%d (%.0f%%) of %d trial(s): %.0f frames/s, %.1f s elapsed, ETA %.1f s",
                          f1, F, 100.0 * f1 / F, T, rate, el, (F - f1) / max(rate, 1e-9))
         wall = _time.perf_counter() - t_start
+        for t in np.flatnonzero(self.reseats):
+            log.warning("trial %d%s: re-seated %d time(s); %d of %d frames flagged (excluded from its metrics)", t,
+                        _params(self.trials[t]), self.reseats[t], int((self.frame_flag[t] != 0).sum()), F)
         res = self._result(out, self.state.status.numpy(), wall)
         res.info["compile_time"] = t_compile
         return res
@@ -238,8 +262,9 @@ class Reconstruction:
                     controlled[t, m0.marker_names.index(m)] = k
         q_true = trials_q_true(self.data, self.trials, m0, F)
         status = [STATUS_NAMES.get(int(s), "unknown") for s in status_code]
+        status = [STATUS_RECOVERED if st == "ok" and self.reseats[t] else st for t, st in enumerate(status)]
         steps = self.settle_steps + (F - 1) * self.spf + 1
-        info = dict(wall_time=wall, dt=self.dt, steps_per_frame=self.spf, settle_steps=self.settle_steps, steps=steps,
+        info = dict(cutoff_hz=[fc for fc, _ in self.cutoffs], wall_time=wall, dt=self.dt, steps_per_frame=self.spf, settle_steps=self.settle_steps, steps=steps,
                     device=self.device, dtype=np.dtype(self.dtype).name, trials=self.T,
                     kernel_code=self.plan.kernel_code, fast_math=self.plan.fast_math, split=self.plan.split,
                     trial_pad=int(self.sim.trial_pad),
@@ -247,8 +272,84 @@ class Reconstruction:
         return Result(time=np.arange(F) / self.data[0].rate, status=status, controlled=controlled,
                       dof_names=list(m0.dof_names), marker_names=list(m0.marker_names), trials=self.trials,
                       q_true=q_true, info=info, q_names=list(m0.q_names), coord_names=list(m0.coord_names),
-                      opensim_names=list(self.opensim_names),
+                      opensim_names=list(self.opensim_names), frame_flag=self.frame_flag.copy(),
+                      reseats=self.reseats.copy(),
                       angles_true=None if q_true is None else m0.coordinates(q_true), **out, **derived)
+
+    def run_until(self, stop: int) -> None:
+        """Advance every running trial to control step ``stop`` (``advance``), re-seating those that
+        diverge on the way (``sim.recovery``) and running them on to ``stop`` too."""
+        self.state.stop.fill_(int(stop))
+        F = self.nframes
+        last = self.settle_steps + (F - 1) * self.spf
+        while True:
+            step, status = self.state.step.numpy(), self.state.status.numpy()
+            runnable = (status == STATUS_OK) & (step < min(stop, last + 1))
+            if runnable.any():
+                self.advance(int(min(stop, last + 1) - step[runnable].min()))
+                step, status = self.state.step.numpy(), self.state.status.numpy()
+            diverged = np.flatnonzero((status == STATUS_DIVERGED) & ~self._frozen)
+            if len(diverged) == 0:
+                return
+            self._reseat(diverged, step[diverged])
+
+    def _reseat(self, trials: np.ndarray, step: np.ndarray) -> None:
+        """Put the diverged ``trials`` (frozen at control ``step``) back on the markers of their next
+        capture frame, or freeze them for good; flag the frames and log each event."""
+        F, spf, settle, m0 = self.nframes, self.spf, self.settle_steps, self.models[0]
+        trip = self.state.trip.numpy()
+        rate = self.data[0].rate
+        f_div = np.maximum((step - settle) // spf, 0)
+        f_new = np.where(step < settle, 0, f_div + 1)
+        q_all, qd_all = self.state.q.numpy(), self.state.qd.numpy()
+        data_id = np.array([self.trials[t].data for t in trials])
+        can = (f_new < F) & (self.reseats[trials] < self.sim.max_reseats)
+        ok = np.zeros(len(trials), bool)
+        q_new = qd_new = None
+        if can.any():
+            idx = np.flatnonzero(can)
+            fr = np.minimum(f_new[idx], F - 2)
+            dd = data_id[idx]
+            s = (f_new[idx] - fr) / rate  # the last frame: the end of the last piece
+            c = self.goal_coef[dd, fr]  # (K, M, 4, 3)
+            targets = c[:, :, 0] + s[:, None, None] * (c[:, :, 1] + s[:, None, None] * (c[:, :, 2] + s[:, None, None] * c[:, :, 3]))
+            vel = c[:, :, 1] + s[:, None, None] * (2 * c[:, :, 2] + 3 * s[:, None, None] * c[:, :, 3])
+            weights = self.goal_valid[dd, f_new[idx]].astype(float)
+            model_id = np.array([self.trials[t].model for t in trials[idx]])
+            q_new, qd_new, good = reseat(self.models, model_id, q_all[trials[idx]].astype(np.float64), targets, vel, weights)
+            ok[idx] = good
+        window = max(1, int(np.ceil(RESEAT_SETTLE * rate)))
+        for k, t in enumerate(trials):
+            what = m0.dof_names[trip[t]] if 0 <= trip[t] < m0.n else "a non-finite value"
+            units = "m/s" if 0 <= trip[t] < m0.n and m0.dof_type[trip[t]] == SLIDE else "rad/s"
+            bound = f" beyond its bound {self.qd_bound[self.trials[t].data, trip[t]]:.3g} {units}" if 0 <= trip[t] < m0.n else ""
+            when = "during the settle phase" if step[k] < settle else f"at {f_div[k] / rate:.3f} s"
+            if ok[k]:
+                j = int(np.flatnonzero(trials[np.flatnonzero(can)] == t)[0])
+                q_all[t], qd_all[t] = q_new[j], qd_new[j]
+                self.frame_flag[t, f_div[k]:f_new[k]] = FLAG_LOST
+                self.frame_flag[t, f_new[k]:f_new[k] + window] = FLAG_RESEATED
+                self.reseats[t] += 1
+                log.warning("trial %d%s: diverged %s (%s%s); re-seated on the markers at %.3f s", t, _params(self.trials[t]),
+                            when, what, bound, f_new[k] / rate)
+            else:
+                self._frozen[t] = True
+                self.frame_flag[t, f_div[k]:] = FLAG_LOST
+                why = ("re-seats used up" if self.reseats[t] >= self.sim.max_reseats else
+                       "no frame left" if f_new[k] >= F else "the markers could not be fitted")
+                log.warning("trial %d%s: diverged %s (%s%s); frozen for the rest of the recording (%s)", t,
+                            _params(self.trials[t]), when, what, bound, why)
+        if ok.any():
+            good = trials[ok]
+            step_all, status_all, trip_all = self.state.step.numpy(), self.state.status.numpy(), trip.copy()
+            step_all[good] = settle + f_new[ok] * spf
+            status_all[good] = STATUS_OK
+            trip_all[good] = -1
+            self.state.q.assign(q_all)
+            self.state.qd.assign(qd_all)
+            self.state.step.assign(step_all)
+            self.state.status.assign(status_all)
+            self.state.trip.assign(trip_all)
 
     def advance(self, nsteps: int) -> None:
         """``nsteps`` control steps the way :meth:`run` takes them (recording included): one fused
@@ -293,6 +394,10 @@ class Reconstruction:
                   inputs=[self.mdl, self.state, self.work, self.cwork, self.tasks, self.goals, self.rec,
                           self.scalar(time), int(posture), qdd, torque], device=self.device)
         return qdd.numpy().astype(np.float64), torque.numpy().astype(np.float64)
+
+
+def _params(trial: Trial) -> str:
+    return f" {trial.params}" if trial.params else ""
 
 
 def reconstruct(model: Model, data: MarkerData, tasks: TaskSpec | None = None, **kw) -> Result:

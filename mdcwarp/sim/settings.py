@@ -36,8 +36,16 @@ class SimSettings:
             (1/60 s -> 17 steps of 0.980 ms for dt = 1 ms).
         settle: settle phase before t = 0 [s].
         chunk: capture frames recorded per launch (device memory for records scales with it).
-        qd_limit: a joint speed above this [rad/s or m/s] (or a NaN) flags the trial as diverged.
-        cutoff_hz: low-pass cut-off for the goal trajectories [Hz] (None: interpolate the samples).
+        qd_limit: one joint speed bound for every DoF [rad/s | m/s] beyond which a trial has
+            diverged; None (default): per DoF from the data's own marker speeds and the DoF's
+            lever arm on its markers, times ``divergence_factor`` (``sim.recovery``).
+        divergence_factor: safety factor of those bounds.
+        max_reseats: a diverged trial is re-seated on the markers of the next frame and goes on,
+            at most this many times; then it stays frozen (status 'diverged').
+        cutoff_hz: low-pass cut-off of the goal trajectories [Hz]. None (default): from each data
+            item's own noise, by residual analysis (``data.trajectory.residual_cutoff``), so that
+            the goal's velocity and acceleration are ones a body can follow; 0: interpolate the
+            samples unfiltered.
         max_gap: gaps up to this long [s] are spline-filled; longer ones drop their task rows.
         gravity: [m/s^2].
         init: start posture: 'lsq' (one-off least squares on every marker of the first frame),
@@ -62,7 +70,9 @@ class SimSettings:
     dt: float = 1e-3
     settle: float = 1.0
     chunk: int = 256
-    qd_limit: float = 100.0
+    qd_limit: float | None = None
+    divergence_factor: float = 5.0
+    max_reseats: int = 20
     cutoff_hz: float | None = None
     max_gap: float = 0.1
     gravity: float = 9.81
@@ -86,6 +96,12 @@ class SimSettings:
             raise ValueError(f"sim.kernel_code={self.kernel_code!r}: use one of {', '.join(KERNEL_CODES)}")
         if not isinstance(self.fast_math, (bool, np.bool_)):
             raise ValueError(f"sim.fast_math={self.fast_math!r}: use true or false")
+        if self.qd_limit is not None and not (np.isfinite(self.qd_limit) and self.qd_limit > 0):
+            raise ValueError(f"sim.qd_limit={self.qd_limit!r}: give a speed > 0 [rad/s | m/s], or null for bounds from the data")
+        if not (np.isfinite(self.divergence_factor) and self.divergence_factor > 0):
+            raise ValueError(f"sim.divergence_factor={self.divergence_factor!r} must be > 0")
+        if not isinstance(self.max_reseats, (int, np.integer)) or self.max_reseats < 0:
+            raise ValueError(f"sim.max_reseats={self.max_reseats!r}: use a count >= 0")
         if self.chunk < 1:
             raise ValueError(f"sim.chunk must be >= 1 frame, got {self.chunk!r}")
         if not isinstance(self.trial_pad, (int, np.integer)) or self.trial_pad < 0:
