@@ -86,6 +86,10 @@ def test_runaway_trial_is_reseated_without_touching_the_others(device, dtype):
     row = summary["trials"][1]
     assert row["frames_flagged"] == int((with_it.frame_flag[1] != 0).sum()) and row["reseats"] == with_it.reseats[1]
     json.dumps(strict_json(summary), allow_nan=False)
+    from mdcwarp.plot.figures import plot_errors
+
+    shaded = [len(plot_errors(with_it, t).axes[0].patches) for t in (0, 1)]  # the flagged frames are shaded
+    assert shaded[0] == 0 and shaded[1] > 0
 
 
 def test_strict_json_turns_nan_into_null():

@@ -27,6 +27,26 @@ def save(fig, path_stem: str, formats=("png", "pdf")) -> list[str]:
     return out
 
 
+def _shade_flagged(axes, result, trial) -> bool:
+    """Shade the frames the controller did not track (``Result.frame_flag``: re-seated, settling
+    after it, or diverged) on every axis of ``axes``; returns whether there were any."""
+    flags = getattr(result, "frame_flag", None)
+    if flags is None or not np.any(flags[trial]):
+        return False
+    t = result.time
+    dt = t[1] - t[0] if len(t) > 1 else 0.0
+    bad = np.concatenate([[0], (np.asarray(flags[trial]) != 0).astype(np.int8), [0]])
+    starts, stops = np.flatnonzero(np.diff(bad) == 1), np.flatnonzero(np.diff(bad) == -1)
+    for ax in np.ravel(axes):
+        for a, b in zip(starts, stops):
+            ax.axvspan(t[a] - dt / 2, t[b - 1] + dt / 2, color="tab:red", alpha=0.15, lw=0)
+    return True
+
+
+def _flag_note(flagged: bool) -> str:
+    return "\nshaded: frames not tracked (re-seated after a divergence, or diverged)" if flagged else ""
+
+
 def _title(result, trial):
     tr = result.trials[trial]
     lv = " > ".join("{" + ", ".join(level) + "}" for level in tr.tasks.levels)
@@ -53,7 +73,8 @@ def plot_joint_angles(result, trial: int = 0):
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     axes[0, 0].legend(fontsize=7, loc="best")
-    fig.suptitle("Joint angles (" + _title(result, trial) + ")", fontsize=10)
+    flagged = _shade_flagged(axes, result, trial)
+    fig.suptitle("Joint angles (" + _title(result, trial) + ")" + _flag_note(flagged), fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -80,7 +101,8 @@ def plot_markers(result, trial: int = 0):
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     axes[0, 0].legend(fontsize=7)
-    fig.suptitle("Controlled markers: tracked vs goal (" + _title(result, trial) + ")", fontsize=10)
+    flagged = _shade_flagged(axes, result, trial)
+    fig.suptitle("Controlled markers: tracked vs goal (" + _title(result, trial) + ")" + _flag_note(flagged), fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -104,7 +126,8 @@ def plot_errors(result, trial: int = 0):
     a2.set_xlabel("time [s]")
     a2.grid(alpha=0.3)
     a2.legend(fontsize=8)
-    fig.suptitle("Error margins (" + _title(result, trial) + ")", fontsize=10)
+    flagged = _shade_flagged((a1, a2), result, trial)
+    fig.suptitle("Error margins (" + _title(result, trial) + ")" + _flag_note(flagged), fontsize=10)
     fig.tight_layout()
     return fig
 
