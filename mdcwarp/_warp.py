@@ -13,7 +13,7 @@ import os
 import numpy as np
 import warp as wp
 
-__all__ = ["init", "resolve_device", "scalar_type", "np_dtype", "trial_major", "per_scalar"]
+__all__ = ["init", "load_module", "resolve_device", "scalar_type", "np_dtype", "trial_major", "per_scalar"]
 
 _initialised = False
 
@@ -33,6 +33,29 @@ def init(quiet: bool = True, cache_dir: str | None = None) -> None:
         wp.config.kernel_cache_dir = cache
     wp.init()
     _initialised = True
+
+
+def load_module(module, device: str) -> None:
+    """Compile ``module`` for ``device`` (or load it from the kernel cache), holding a lock file
+    per module in the cache: processes that start together (multirun jobs, test workers) then
+    compile a module once, and the others load the cached build instead of compiling it again."""
+    init()
+    try:
+        import fcntl
+    except ImportError:  # no POSIX file locks: each process compiles what it lacks
+        wp.load_module(module, device=device)
+        return
+    cache = wp.config.kernel_cache_dir
+    if not cache:
+        wp.load_module(module, device=device)
+        return
+    os.makedirs(cache, exist_ok=True)
+    with open(os.path.join(cache, f".{module.name}.lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            wp.load_module(module, device=device)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 def resolve_device(device: str | None = "auto") -> str:

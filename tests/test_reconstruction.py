@@ -207,11 +207,12 @@ def test_split_step_equals_fused_step():
     assert np.isfinite(out[0][2]).all() and np.abs(out[0][0]).max() > 0
 
 
-@pytest.mark.parametrize("root,levels", [("floating", "paper"), ("fixed", "full41")])
+@pytest.mark.parametrize("root,levels", [("floating", "paper"), ("floating", "full41")])
 def test_native_kernels_match_generic(root, levels):
     """The step compiled for the skeleton (kernel_code='native': straight-line tree solves,
-    unrolled support loops) gives the generic step's motion to rounding, float64, on a floating
-    and a fixed-root skeleton (different trees), paper and 41-marker hierarchies."""
+    unrolled support loops) gives the generic step's motion to rounding, float64, with the paper
+    and the 41-marker hierarchies (other trees, fixed roots and forests among them: the tree
+    functions against the generic ones in tests/test_native.py)."""
     model = build_human(root=root)
     lv = [list(x) for x in PAPER_LEVELS] if levels == "paper" else \
         yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]

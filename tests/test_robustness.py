@@ -75,12 +75,13 @@ def test_runaway_trial_is_reseated_without_touching_the_others(device, dtype):
     data = tai_chi(duration=3.0, noise_mm=2.0)
     normal = [Trial(TaskSpec(kp=400.0, kv=40.0)), Trial(TaskSpec(kp=900.0, kv=60.0))]
     wild = Trial(TaskSpec(kp=1e7, kv=0.0), params={"kp": 1e7})
-    with_it = Reconstruction(model, data, [normal[0], wild, normal[1]], device=device, dtype=dtype).run(progress=False)
+    with_it = Reconstruction(model, data, [normal[0], wild, normal[1]], device=device, dtype=dtype,
+                             sim=SimSettings(max_reseats=3)).run(progress=False)
     without = Reconstruction(model, data, normal, device=device, dtype=dtype).run(progress=False)
     for a, b in ((0, 0), (2, 1)):
         np.testing.assert_array_equal(with_it.q[a], without.q[b])
         assert with_it.status[a] == "ok" and with_it.reseats[a] == 0
-    assert with_it.status[1] in ("recovered", "diverged") and with_it.reseats[1] >= 1
+    assert with_it.status[1] in ("recovered", "diverged") and 1 <= with_it.reseats[1] <= 3
     assert (with_it.frame_flag[1] != 0).any() and (with_it.frame_flag[[0, 2]] == 0).all()
     summary = summarize(with_it)
     row = summary["trials"][1]

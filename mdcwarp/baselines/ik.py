@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from .._warp import init, np_dtype, resolve_device, scalar_type
+from .._warp import init, load_module, np_dtype, resolve_device, scalar_type
 from ..data.markerdata import MarkerData
 from ..data.trajectory import goal_cutoffs, log_cutoffs, spline_goals
 from ..dynamics import kernels as DK
@@ -125,7 +125,7 @@ class InverseKinematics:
         x_out = alloc((T, C, M), self.dns.vec3, dev)
         Q = np.full((T, F, nq), np.nan, self.dtype)
         X = np.full((T, F, M, 3), np.nan, self.dtype)
-        wp.load_module(self.ns.ik_kernel.module, device=dev)
+        load_module(self.ns.ik_kernel.module, dev)
         s = self.scalar
         t0 = _time.perf_counter()
         for f0 in range(0, F, C):

@@ -15,7 +15,7 @@ def warm_kernels(dtype: str = "float32", device: str = "auto", model=None, kerne
     it took."""
     import warp as wp
 
-    from .._warp import init, resolve_device, scalar_type
+    from .._warp import init, load_module, resolve_device, scalar_type
     from ..dynamics import kernels as DK
     from ..model import build_human
     from ..sim.plan import LaunchPlan
@@ -27,5 +27,5 @@ def warm_kernels(dtype: str = "float32", device: str = "auto", model=None, kerne
     LaunchPlan.of(scalar_type(dtype), dev, model, kernel_code, fast_math).load()
     dyn64 = DK.get(wp.float64)
     for kern in (dyn64.kinematics_kernel, dyn64.inverse_dynamics_kernel):
-        wp.load_module(kern.module, device=dev)
+        load_module(kern.module, dev)
     return time.perf_counter() - t0

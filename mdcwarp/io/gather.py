@@ -39,6 +39,9 @@ def _rows(path: Path, t0: float) -> list[dict]:
         time = f["time"][()]
         sel = time >= t0
         err = f["marker_error"][()][:, sel]  # (T, F', M)
+        if "frame_flag" in f:  # frames a trial was not tracked (re-seated or diverged) are left out
+            err = np.where(f["frame_flag"][()][:, sel, None] == 0, err, np.nan)
+        reseats = f["reseats"][()] if "reseats" in f else np.zeros(err.shape[0], np.int32)
         lev = f["controlled_level"][()]
         status = [s.decode() if isinstance(s, bytes) else s for s in f["status"][()]]
         hier = [s.decode() if isinstance(s, bytes) else s for s in f["hierarchy"][()]]
@@ -74,6 +77,7 @@ def _rows(path: Path, t0: float) -> list[dict]:
                 r["max_controlled_mm"] = float(1e3 * np.nanmax(err[t][:, lev[t] > 0])) if np.any(lev[t] > 0) else np.nan
                 if q_err is not None:
                     r["joint_rms_rad"] = float(np.sqrt(np.nanmean(q_err[t] ** 2)))
+                r["reseats"] = int(reseats[t])
                 r["wall_time_s"] = float(info.get("info_wall_time", np.nan))
                 r["device"] = str(info.get("info_device", ""))
                 rows.append(r)

@@ -16,15 +16,18 @@ def plot_gain_heatmap(rows: list[dict], x: str = "kp", y: str = "kv", metric: st
     xs = sorted({r["params"][x] for r in rows})
     ys = sorted({r["params"][y] for r in rows})
     Z = np.full((len(ys), len(xs)), np.nan)
+    rec = np.zeros_like(Z, bool)
     for r in rows:
-        v = r.get(metric, np.nan) if r["status"] == "ok" else np.nan
+        v = r.get(metric, np.nan) if r["status"] in ("ok", "recovered") else np.nan
         Z[ys.index(r["params"][y]), xs.index(r["params"][x])] = v
+        rec[ys.index(r["params"][y]), xs.index(r["params"][x])] = r["status"] == "recovered"
     fig, ax = plt.subplots(figsize=(7, 5.5))
     with np.errstate(invalid="ignore", divide="ignore"):
         im = ax.imshow(np.log10(Z), origin="lower", cmap="viridis_r", aspect="auto")
     for i in range(len(ys)):
         for j in range(len(xs)):
-            ax.text(j, i, "div." if np.isnan(Z[i, j]) else f"{Z[i, j]:.3g}", ha="center", va="center", fontsize=6.5,
+            ax.text(j, i, "div." if np.isnan(Z[i, j]) else f"{Z[i, j]:.3g}" + (" r" if rec[i, j] else ""), ha="center",
+                    va="center", fontsize=6.5,
                     color="w" if np.isnan(Z[i, j]) else "k")
     if np.isfinite(Z).any():
         bi, bj = np.unravel_index(np.nanargmin(Z), Z.shape)
@@ -36,7 +39,7 @@ def plot_gain_heatmap(rows: list[dict], x: str = "kp", y: str = "kv", metric: st
     ax.set_ylabel(f"{y} {unit.get(y, '')}")
     cb = fig.colorbar(im, ax=ax)
     cb.set_label(f"log$_{{10}}$ {metric.replace('_mm', '')} [mm]")
-    ax.set_title(f"RMS marker error of the controlled markers (after 0.5 s)\nover the {x} x {y} grid; red: best; div.: diverged", fontsize=9)
+    ax.set_title(f"RMS marker error of the controlled markers (after 0.5 s)\nover the {x} x {y} grid; red: best; r: re-seated (tracked frames only); div.: diverged", fontsize=9)
     fig.tight_layout()
     return fig
 

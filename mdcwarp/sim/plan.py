@@ -15,9 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import warp as wp
-
-from .._warp import trial_major
+from .._warp import load_module, trial_major
 from ..model.human import Model
 from . import kernels as SK
 
@@ -67,4 +65,4 @@ class LaunchPlan:
     def load(self, split: bool | None = None) -> None:
         """Compile (or load from the kernel cache) the kernels this plan launches."""
         for kern in self.kernels(split):
-            wp.load_module(kern.module, device=self.device)
+            load_module(kern.module, self.device)
