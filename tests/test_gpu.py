@@ -66,13 +66,14 @@ def test_fast_math_changes_the_motion_by_rounding_only(gpu_runs, name):
 
 
 def test_divergence_flagged_under_fast_math():
-    """A trial with absurd gains diverges and is frozen (NaN / runaway speed detected with fast
-    math on), while the other trials of the batch go on."""
+    """A trial with absurd gains diverges (NaN / runaway speed detected with fast math on) and is
+    re-seated or frozen, while the other trials of the batch go on untouched."""
     model = build_human()
     data = tai_chi(duration=2.0, device="cuda:0")
     trials = [Trial(TaskSpec()), Trial(TaskSpec(kp=4e8, kv=1e5)), Trial(TaskSpec(levels=[["LWRA"]]))]
     rec = Reconstruction(model, data, trials, device="cuda:0", dtype="float32", sim=SimSettings(settle=0.2))
     assert rec.fast_math
     res = rec.run(progress=False)
-    assert res.status == ["ok", "diverged", "ok"]
+    assert res.status[0] == res.status[2] == "ok" and res.status[1] in ("recovered", "diverged")
+    assert res.reseats[1] >= 1 and (res.frame_flag[1] != 0).any() and (res.frame_flag[[0, 2]] == 0).all()
     assert np.all(np.isfinite(res.q[0])) and np.all(np.isfinite(res.q[2]))
