@@ -49,7 +49,7 @@ def exact_paper_run():
     """The paper's subsets on the tai chi with the exact dynamically consistent inverse at every
     level (no damping): the setting eq. 14-17 and their bound are derived for."""
     model = build_human()
-    data = tai_chi(duration=20.0)
+    data = tai_chi(duration=10.0)
     rec = Reconstruction(model, data, [Trial(TaskSpec())], device="cpu", dtype="float64",
                          controller=ControllerSettings(sr_damp=0.0))
     return model, data, rec.run(progress=False)

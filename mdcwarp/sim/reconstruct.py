@@ -182,6 +182,7 @@ class Reconstruction:
         self.qd_bound = speed_bounds(self.models, [self.trials[t].model for t in first], q0[first], self.goal_coef,
                                      self.goal_valid, self.sim.divergence_factor, self.sim.qd_limit)
         self.goals.qd_bound = wp.array(self.qd_bound.astype(self.dtype), dtype=self.scalar, device=self.device)
+        self._frame_graph = None  # a captured graph holds the arrays of its capture: capture again
 
     # ------------------------------------------------------------------ running
     def run(self, progress: bool = True, sink: Callable[[int, int, dict], None] | None = None,
