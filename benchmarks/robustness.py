@@ -4,7 +4,8 @@ Every case runs the job's own path (Hydra config -> build_job -> make_solver -> 
 default settings (no cut-off given, default gains) unless the case names an override, on the CPU
 in float32 as a user would. Per case: trials ok / recovered / diverged, re-seats, the RMS error
 of the controlled markers [mm] per level after 0.5 s, and on synthetic data the largest joint
-speed against the truth's (root translation excluded).
+speed against the truth's (root translation excluded). Metrics cover the tracked frames only (as the
+job's summary: frames flagged re-seated or diverged are left out and counted).
 
     python benchmarks/robustness.py [--only NAME,...] [--list] [--quick]
 
@@ -89,20 +90,21 @@ def measure(model, res) -> dict:
     row = {"trials": T, "ok": status.count("ok"), "recovered": status.count("recovered"),
            "diverged": status.count("diverged")}
     row["reseats"] = int(np.sum(res.reseats)) if res.reseats is not None else 0
+    err = np.where(res.tracked()[:, :, None], res.marker_error, np.nan)  # the tracked frames, as the summary
     lev_rms = []
     for t in range(T):
-        e = res.marker_error[t, sel]
+        e = err[t, sel]
         lev = res.controlled[t]
         lev_rms.append([float(1e3 * np.sqrt(np.nanmean(e[:, lev == k] ** 2))) for k in range(1, int(lev.max()) + 1)])
     row["rms_level_mm_median"] = [float(np.median([r[k] for r in lev_rms if len(r) > k])) for k in range(max(map(len, lev_rms)))]
-    row["rms_controlled_mm_max"] = float(max(1e3 * np.sqrt(np.nanmean(res.marker_error[t, sel][:, res.controlled[t] > 0] ** 2))
+    row["rms_controlled_mm_max"] = float(max(1e3 * np.sqrt(np.nanmean(err[t, sel][:, res.controlled[t] > 0] ** 2))
                                            for t in range(T)))
     from mdcwarp.model.skeleton import SLIDE
 
     rot = np.asarray(model.dof_type) != SLIDE  # joint speeds [rad/s]: root translation excluded
     qd = np.abs(res.qd[:, :, rot])
     row["qd_max"] = float(np.nanmax(qd))
-    if res.q_true is not None:  # the truth's speeds from its positions (central differences)
+    if res.q_true is not None:  # the truth's speeds from its positions (differences between frames)
         q_true = res.q_true[0]
         v = model.difference(q_true[1:], q_true[:-1]) * float(1 / (res.time[1] - res.time[0]))
         row["qd_true_max"] = float(np.nanmax(np.abs(v[:, rot])))

@@ -177,8 +177,8 @@ class Reconstruction:
         self.state.status.zero_()
         self.state.stop.fill_(np.iinfo(np.int32).max)  # run() sets it chunk by chunk
         self.state.trip.fill_(-1)
-        first = [next(t for t, tr in enumerate(self.trials) if tr.data == d) if any(tr.data == d for tr in self.trials)
-                 else 0 for d in range(len(self.data))]
+        owner = {tr.data: t for t, tr in reversed(list(enumerate(self.trials)))}  # each data item's first trial
+        first = [owner.get(d, 0) for d in range(len(self.data))]
         self.qd_bound = speed_bounds(self.models, [self.trials[t].model for t in first], q0[first], self.goal_coef,
                                      self.goal_valid, self.sim.divergence_factor, self.sim.qd_limit)
         self.goals.qd_bound = wp.array(self.qd_bound.astype(self.dtype), dtype=self.scalar, device=self.device)
