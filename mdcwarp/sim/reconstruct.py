@@ -183,6 +183,9 @@ class Reconstruction:
                                      self.goal_valid, self.sim.divergence_factor, self.sim.qd_limit)
         self.goals.qd_bound = wp.array(self.qd_bound.astype(self.dtype), dtype=self.scalar, device=self.device)
         self._frame_graph = None  # a captured graph holds the arrays of its capture: capture again
+        self.frame_flag = np.zeros((self.T, self.nframes), np.uint8)  # per frame: sim.recovery's FLAG_*
+        self.reseats = np.zeros(self.T, np.int32)
+        self._frozen = np.zeros(self.T, bool)  # diverged and not re-seated: left frozen
 
     # ------------------------------------------------------------------ running
     def run(self, progress: bool = True, sink: Callable[[int, int, dict], None] | None = None,
@@ -208,9 +211,6 @@ class Reconstruction:
         self.plan.load()  # compile (or load from the cache) what run() launches, before the clock starts
         t_compile = _time.perf_counter() - t_compile
         t_start = _time.perf_counter()
-        self.frame_flag = np.zeros((T, F), np.uint8)
-        self.reseats = np.zeros(T, np.int32)
-        self._frozen = np.zeros(T, bool)
         if self.settle_steps:
             self.run_until(self.settle_steps)
         nchunks = (F + C - 1) // C
