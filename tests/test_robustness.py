@@ -119,3 +119,12 @@ def test_readme_library_example_with_noise():
     res = Reconstruction(model, data, trials, device="cpu").run(progress=False)
     assert res.status == ["ok"] * 3 and res.reseats.tolist() == [0, 0, 0]
     assert np.isfinite(res.rms_error(0.5)).all()
+
+
+def test_noisy_gain_sweep_runs_with_the_defaults():
+    """The gain grid of conf/sweep/gains.yaml (kp 25-3200 x kv 5-160, 64 trials in one batch) on
+    tai chi with 5 mm noise, no cut-off given: every trial runs without a re-seat."""
+    from test_real_data import _run
+
+    data, res = _run(["device=cpu", "plots=false", "+sweep=gains", "data.noise_mm=5", "data.duration=2"])
+    assert len(res.status) == 64 and res.status == ["ok"] * 64 and not res.reseats.any()
