@@ -82,12 +82,11 @@ def alloc_controller_work(S, T: int, R: int, n: int, joint_posture: bool, device
 
 
 def upload_goals(S, data: Sequence, data_id: np.ndarray, marker_names: list, cutoffs: Sequence, max_gap: float,
-                 qd_bound: np.ndarray, amax: np.ndarray, device: str):
+                 device: str):
     """``Goals``: every data item splined onto the model's marker list, low-passed at its cut-off
-    (``cutoffs``, one [Hz] or None per item, ``goal_cutoffs``), with the joint speed bounds
-    ``qd_bound`` (D, n) [rad/s | m/s] of the divergence test and the acceleration bounds ``amax``
-    (D,) [m/s^2]. Returns (goals, valid (D, F, M)
-    bool, coefficients (D, F - 1, M, 4, 3))."""
+    (``cutoffs``, one [Hz] or None per item, ``goal_cutoffs``); its ``qd_bound`` and ``amax``,
+    derived from these goals, are set by ``Reconstruction``. Returns (goals, valid (D, F, M) bool,
+    coefficients (D, F - 1, M, 4, 3))."""
     nd = np_dtype(S.scalar)
     F = max(d.nframes for d in data)
     M = len(marker_names)
@@ -103,8 +102,6 @@ def upload_goals(S, data: Sequence, data_id: np.ndarray, marker_names: list, cut
     g.nframes = wp.array(np.array([d.nframes for d in data], np.int32), dtype=wp.int32, device=device)
     g.rate = wp.array(np.array([d.rate for d in data], nd), dtype=S.scalar, device=device)
     g.data_id = wp.array(np.asarray(data_id, np.int32), dtype=wp.int32, device=device)
-    g.qd_bound = wp.array(np.asarray(qd_bound, nd), dtype=S.scalar, device=device)
-    g.amax = wp.array(np.asarray(amax, nd), dtype=S.scalar, device=device)
     return g, valid.astype(bool), coef
 
 

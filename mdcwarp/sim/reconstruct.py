@@ -131,10 +131,9 @@ class Reconstruction:
         self.cutoffs = goal_cutoffs(self.data, m0.marker_names, self.sim.cutoff_hz)
         log_cutoffs(self.cutoffs)
         self.goals, self.goal_valid, self.goal_coef = allocate.upload_goals(
-            S, self.data, data_id, m0.marker_names, [fc for fc, _ in self.cutoffs], self.sim.max_gap,
-            np.full((len(self.data), n), np.inf), np.zeros(len(self.data)), dev)  # the bounds: below and in reset()
+            S, self.data, data_id, m0.marker_names, [fc for fc, _ in self.cutoffs], self.sim.max_gap, dev)
         self.amax = acceleration_bounds(self.goal_coef, self.goal_valid, self.ctrl.amax)
-        self.goals.amax = wp.array(self.amax.astype(self.dtype), dtype=self.scalar, device=dev)
+        self.goals.amax = wp.array(self.amax.astype(self.dtype), dtype=self.scalar, device=dev)  # qd_bound: reset()
         self._first_goals = self.goal_coef[:, 0, :, 0, :]
         self.C = min(self.sim.chunk, F)
         self.nq = m0.nq
