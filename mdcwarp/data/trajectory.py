@@ -34,7 +34,7 @@ motion's own residual, not noise: such data is interpolated unfiltered (``goal_c
 
 
 def residual_cutoff(data: MarkerData, labels: list[str] | None = None, order: int = 4, step_hz: float = 0.5,
-                    lowest_hz: float = 1.0) -> tuple[float, float]:
+                    lowest_hz: float = 1.0) -> tuple[float | None, float]:
     """Low-pass cut-off from the data's own noise (Winter's residual analysis).
 
     For cut-offs fc on a grid from ``lowest_hz`` up to a quarter of the capture rate (at most
@@ -45,9 +45,9 @@ def residual_cutoff(data: MarkerData, labels: list[str] | None = None, order: in
     is the lowest fc whose residual is no larger than that estimate (the noise is removed, little
     of the motion). Where the residual at the top of the grid is under half what white noise of
     that size would leave there, the data is taken as noise-free: the estimate is then that
-    residual (near 0), and the cut-off the top of the grid.
+    residual (near 0), and no cut-off is returned.
 
-    Returns (cut-off [Hz], noise RMS estimate [m] per coordinate)."""
+    Returns (cut-off [Hz] or None, noise RMS estimate [m] per coordinate)."""
     cols = [i for i, m in enumerate(data.labels) if labels is None or m in set(labels)]
     x = data.xyz[:, cols].reshape(data.nframes, -1)
     ok = np.all(np.isfinite(x), axis=0)
@@ -58,8 +58,7 @@ def residual_cutoff(data: MarkerData, labels: list[str] | None = None, order: in
     F = x.shape[0]
     # long recordings: evenly spaced blocks of BLOCK frames stand for the whole (the noise and the
     # motion's band are sampled across it, the cost stays that of a short trial)
-    starts = [0] if F <= 4 * BLOCK else np.linspace(0, F - BLOCK, 4).astype(int).tolist()
-    blocks = [x] if F <= 4 * BLOCK else [x[s:s + BLOCK] for s in starts]
+    blocks = [x] if F <= 4 * BLOCK else [x[s:s + BLOCK] for s in np.linspace(0, F - BLOCK, 4).astype(int)]
     grid = np.arange(lowest_hz, top + 1e-9, step_hz)
     res = np.empty(len(grid))
     for i, fc in enumerate(grid):
@@ -67,7 +66,7 @@ def residual_cutoff(data: MarkerData, labels: list[str] | None = None, order: in
         sq = [np.sum((blk - filtfilt(b, a, blk, axis=0, method="gust")) ** 2) for blk in blocks]
         res[i] = np.sqrt(sum(sq) / sum(blk.size for blk in blocks))
     upper = grid >= grid[len(grid) // 2]
-    slope, noise = np.polyfit(grid[upper], res[upper], 1)
+    _, noise = np.polyfit(grid[upper], res[upper], 1)
     # white noise leaves about sqrt(1 - fc / Nyquist) of itself above fc: far less than that at
     # the top of the grid means there is no noise to speak of (the intercept then extrapolates
     # the motion's own residual), and what is left is the estimate

@@ -306,8 +306,9 @@ class Reconstruction:
         can = (f_new < F) & (self.reseats[trials] < self.sim.max_reseats)
         ok = np.zeros(len(trials), bool)
         q_new = qd_new = None
-        if can.any():
-            idx = np.flatnonzero(can)
+        idx = np.flatnonzero(can)
+        fit_row = {int(k): j for j, k in enumerate(idx)}  # position in trials -> row of the fit
+        if len(idx):
             fr = np.minimum(f_new[idx], F - 2)
             dd = data_id[idx]
             s = (f_new[idx] - fr) / rate  # the last frame: the end of the last piece
@@ -320,25 +321,28 @@ class Reconstruction:
             ok[idx] = good
         window = max(1, int(np.ceil(RESEAT_SETTLE * rate)))
         for k, t in enumerate(trials):
-            what = m0.dof_names[trip[t]] if 0 <= trip[t] < m0.n else "a non-finite value"
-            units = "m/s" if 0 <= trip[t] < m0.n and m0.dof_type[trip[t]] == SLIDE else "rad/s"
-            bound = f" beyond its bound {self.qd_bound[self.trials[t].data, trip[t]]:.3g} {units}" if 0 <= trip[t] < m0.n else ""
+            i = int(trip[t])
+            if 0 <= i < m0.n:
+                units = "m/s" if m0.dof_type[i] == SLIDE else "rad/s"
+                what = f"{m0.dof_names[i]} beyond its bound {self.qd_bound[self.trials[t].data, i]:.3g} {units}"
+            else:
+                what = "a non-finite value"
             when = "during the settle phase" if step[k] < settle else f"at {f_div[k] / rate:.3f} s"
             if ok[k]:
-                j = int(np.flatnonzero(trials[np.flatnonzero(can)] == t)[0])
+                j = fit_row[k]
                 q_all[t], qd_all[t] = q_new[j], qd_new[j]
                 self.frame_flag[t, f_div[k]:f_new[k]] = FLAG_LOST
                 self.frame_flag[t, f_new[k]:f_new[k] + window] = FLAG_RESEATED
                 self.reseats[t] += 1
-                log.warning("trial %d%s: diverged %s (%s%s); re-seated on the markers at %.3f s", t, _params(self.trials[t]),
-                            when, what, bound, f_new[k] / rate)
+                log.warning("trial %d%s: diverged %s (%s); re-seated on the markers at %.3f s", t, _params(self.trials[t]),
+                            when, what, f_new[k] / rate)
             else:
                 self._frozen[t] = True
                 self.frame_flag[t, f_div[k]:] = FLAG_LOST
                 why = ("re-seats used up" if self.reseats[t] >= self.sim.max_reseats else
                        "no frame left" if f_new[k] >= F else "the markers could not be fitted")
-                log.warning("trial %d%s: diverged %s (%s%s); frozen for the rest of the recording (%s)", t,
-                            _params(self.trials[t]), when, what, bound, why)
+                log.warning("trial %d%s: diverged %s (%s); frozen for the rest of the recording (%s)", t,
+                            _params(self.trials[t]), when, what, why)
         if ok.any():
             good = trials[ok]
             step_all, status_all, trip_all = self.state.step.numpy(), self.state.status.numpy(), trip.copy()

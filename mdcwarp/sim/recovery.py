@@ -7,9 +7,9 @@ the segment above the joint, so DoF i is bounded at ``factor`` x v_i / r_i: v_i 
 percentile over the frames of the speed of the markers it moves (on its segment and below)
 relative to the mean of the markers of the nearest segment above it (absolute for the root), at
 least ``V_FLOOR``, from the smoothed goals; r_i its largest lever arm on those markers (|column i|
-of the marker Jacobian at the start posture, at least ``LEVER_FLOOR``; a slide's is 1). A trial beyond it is not following the data, it is
-spinning up: the bound scales with each recording's own motion, so a slow tai chi and a sprint
-are judged by their own markers.
+of the marker Jacobian at the start posture, at least ``LEVER_FLOOR``; a slide's is 1). A trial
+beyond it is not following the data, it is spinning up: the bound scales with each recording's
+own motion, so a slow tai chi and a sprint are judged by their own markers.
 
 Re-seating. A trial that tripped is put back on the markers at the next capture frame: the
 bounded least-squares posture of the start (``fit.initial.least_squares_posture``, from its last
