@@ -142,3 +142,95 @@ def test_c3d_without_points(tmp_path):
     c.write(p)
     with pytest.raises(MarkerFileError, match="no point"):
         read_c3d(p)
+
+
+def test_truncated_c3d_names_expected_and_read_frames(tmp_path, shared_data):
+    """A C3D cut in half parses (ezc3d stops at the end of the file): the header's frame count
+    is what tells, and the reader refuses it naming both counts."""
+    half = tmp_path / "half.c3d"
+    b = (shared_data / "cmu" / "85_02.c3d").read_bytes()
+    half.write_bytes(b[: len(b) // 2])
+    with pytest.raises(MarkerFileError, match=r"truncated: the header says 810 frames, the file holds 39\d"):
+        read_c3d(str(half))
+
+
+def test_trc_with_double_tabs_in_the_header_is_read(tmp_path):
+    """OpenSim's example TRCs separate line 3's values with double tabs; OpenSim reads them."""
+    d = read_trc(_trc(tmp_path / "dbl.trc", header_line3="60\t\t60\t\t3\t\t2\t\tmm\t\t60\t\t1\t\t3"))
+    assert d.rate == 60.0 and d.labels == ["A", "B"] and d.nframes == 3
+    d2 = read_trc(_trc(tmp_path / "spaces.trc", header_line3="60  60 3   2 mm 60 1 3",
+                       rows=["1 0.0 1 2 3 4 5 6", "2  0.017  1 2 3 4 5 6", "3\t\t0.033\t1\t2\t3\t4\t5\t6"]))
+    np.testing.assert_allclose(d2.xyz[:, 1], 1e-3 * np.array([[4.0, -6.0, 5.0]] * 3))  # y up -> z up
+
+
+def test_trc_row_of_the_wrong_length_is_refused_with_its_line(tmp_path):
+    rows = ["1\t0.0\t1\t2\t3\t4\t5\t6", "2\t0.017\t1\t2\t3\t4\t5", "3\t0.033\t1\t2\t3\t4\t5\t6"]
+    with pytest.raises(MarkerFileError, match="line 8 has 7 fields.*need 8"):
+        read_trc(_trc(tmp_path / "short.trc", rows=rows))
+
+
+def test_trc_with_fewer_rows_than_its_header_is_refused(tmp_path):
+    with pytest.raises(MarkerFileError, match="truncated: the header says 5 frames, the file holds 3"):
+        read_trc(_trc(tmp_path / "few.trc", header_line3="60\t60\t5\t2\tmm\t60\t1\t5"))
+
+
+def test_truncated_c3d_job_exits_nonzero_and_writes_no_result(tmp_path, shared_data):
+    """The main job on a C3D cut in half: it stops with the reader's message, exit code non-zero,
+    and leaves no results file that could be counted complete."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    half = tmp_path / "half.c3d"
+    b = (shared_data / "cmu" / "85_02.c3d").read_bytes()
+    half.write_bytes(b[: len(b) // 2])
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, str(ROOT / "experiments" / "track.py"), "data=c3d", f"data.path={half}",
+                        "model.markerset=cmu41", "markers=full41_flat", "device=cpu", f"hydra.run.dir={out}"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0
+    assert "truncated: the header says 810 frames" in r.stderr
+    assert not list(out.glob("results.h5*")) and not (out / "summary.json").exists()
+
+
+def test_file_path_without_a_file_data_kind_is_refused():
+    from mdcwarp.experiment.config import DataConf
+    from mdcwarp.experiment.track import data_from_config
+    from mdcwarp.model import build_human
+
+    with pytest.raises(ValueError, match=r"data.path=x.c3d is given but data=tai_chi .*add data=c3d or data=trc"):
+        data_from_config(DataConf(kind="tai_chi", path="x.c3d"), build_human())
+
+
+def test_nan_only_controlled_marker_warns_through_the_library(caplog):
+    """Through the library (no reader in between), a controlled marker without a single sample is
+    named in a warning; the trial still runs on the others."""
+    from mdcwarp import Reconstruction, TaskSpec, Trial, build_human, tai_chi
+
+    model = build_human()
+    data = tai_chi(duration=0.2)
+    data.xyz[:, data.labels.index("LELB")] = np.nan
+    with pytest.warns(UserWarning, match=r"controlled marker\(s\) \['LELB'\] have no valid sample"):
+        Reconstruction(model, data, [Trial(TaskSpec())], device="cpu")
+
+
+def test_changed_control_step_is_logged(caplog):
+    from mdcwarp import Reconstruction, SimSettings, Trial, build_human, tai_chi
+
+    with caplog.at_level("INFO", logger="mdcwarp"):
+        Reconstruction(build_human(), tai_chi(duration=0.2, rate=100.0), [Trial()], sim=SimSettings(dt=0.004), device="cpu")
+    assert "control step 5 ms instead of solver.dt=4 ms: a whole number of steps (2) must fill one capture frame (100 Hz)" in caplog.text
+
+
+def test_up_axis_applies_to_the_static_trial(tmp_path):
+    """data.up turns the static trial as it turns the motion (a z-up TRC read with up=z stays z up)."""
+    from mdcwarp.experiment.config import DataConf
+    from mdcwarp.experiment.track import _static_trial
+
+    rows = ["1\t0.0\t0\t0\t1000\t0\t100\t1500", "2\t0.017\t0\t0\t1000\t0\t100\t1500", "3\t0.033\t0\t0\t1000\t0\t100\t1500"]
+    p = _trc(tmp_path / "static_zup.trc", rows=rows)
+    motion = read_trc(p, up="z")
+    static, where = _static_trial(DataConf(kind="trc", path=p, static=p, up="z"), motion)
+    np.testing.assert_allclose(static.xyz[0], [[0.0, 0.0, 1.0], [0.0, 0.1, 1.5]])
+    assert "static trial" in where

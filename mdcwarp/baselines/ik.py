@@ -17,7 +17,7 @@ import numpy as np
 import warp as wp
 
 from .._warp import init, load_module, np_dtype, resolve_device, scalar_type
-from ..data.markerdata import MarkerData
+from ..data.markerdata import MarkerData, warn_unseen
 from ..data.trajectory import goal_cutoffs, log_cutoffs, spline_goals
 from ..dynamics import kernels as DK
 from ..dynamics.batch import Dynamics, alloc, alloc_work, check_same_topology, upload_models
@@ -69,6 +69,8 @@ class InverseKinematics:
                 raise ValueError(f"trial {i}: {e}") from None
         if len({d.rate for d in self.data}) != 1:
             raise ValueError("all data items of a batch need one capture rate")
+        for k, d in enumerate(self.data):
+            warn_unseen(d, sorted({m for tr in self.trials if tr.data == k for lev in tr.tasks.levels for m in lev}))
         self.ns = IK.get(self.scalar)
         self.dns = DK.get(self.scalar)
         T, n, M = len(self.trials), m0.n, m0.nmarkers

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import logging
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["MarkerData"]
+__all__ = ["MarkerData", "warn_unseen"]
+
+log = logging.getLogger("mdcwarp")
 
 
 @dataclass
@@ -71,3 +75,17 @@ class MarkerData:
         if missing:
             raise ValueError(f"marker(s) {missing} not in the data ({self.source or 'marker data'}); it has {self.labels}")
         return np.array([lookup[m] for m in labels], dtype=np.int64)
+
+
+def warn_unseen(data: MarkerData, labels, what: str = "controlled") -> list[str]:
+    """Warn (log and ``warnings``) about the ``labels`` of ``data`` that have no valid sample: their
+    task rows stay empty for the whole recording. Returns them."""
+    lookup = {m: i for i, m in enumerate(data.labels)}
+    seen = data.valid.any(0)
+    unseen = [m for m in labels if m in lookup and not seen[lookup[m]]]
+    if unseen:
+        msg = (f"{data.source or 'marker data'}: {what} marker(s) {unseen} have no valid sample: they are not tracked "
+               "(remove them from the hierarchy or check the labels)")
+        warnings.warn(msg, stacklevel=3)
+        log.warning(msg)
+    return unseen

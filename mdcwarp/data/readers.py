@@ -83,6 +83,19 @@ def _finish(labels, rate, xyz, source, prefix_strip=True, unit_scale=1.0, up="z"
     return MarkerData(labels, float(rate), xyz, source, meta={"duplicates": sorted(set(dups)), "up": up})
 
 
+def _c3d_header_frames(path: str, head: bytes) -> int | None:
+    """Frame count the C3D header announces (words 4 and 5: first and last frame), read from the
+    raw bytes because ezc3d rewrites its copy to what it found. None when it cannot be read."""
+    import struct
+
+    with open(path, "rb") as f:
+        f.seek(max(head[0] - 1, 0) * 512 + 3)
+        proc = f.read(1)
+    order = ">" if proc == b"\x56" else "<"  # 84 Intel, 85 DEC: little endian; 86 MIPS: big endian
+    first, last = struct.unpack(order + "2H", head[6:10])
+    return last - first + 1 if last >= first else None
+
+
 def read_c3d(path: str, up: str | None = None, first_frame: int = 0, last_frame: int | None = None) -> MarkerData:
     """Read a C3D file with ezc3d. Units from ``POINT:UNITS``; gaps where the residual is < 0 or NaN."""
     try:
@@ -95,6 +108,7 @@ def read_c3d(path: str, up: str | None = None, first_frame: int = 0, last_frame:
         head = f.read(512)
     if len(head) < 512 or head[1] != 0x50:
         raise MarkerFileError(f"{path}: not a C3D file (the header's second byte must be 0x50)")
+    expected = _c3d_header_frames(path, head)
     try:
         c = ezc3d.c3d(path)
     except Exception as e:  # ezc3d raises plain exceptions on truncated or corrupt files
@@ -105,6 +119,8 @@ def read_c3d(path: str, up: str | None = None, first_frame: int = 0, last_frame:
     if pts.size == 0 or not labels:
         raise MarkerFileError(f"{path}: the file holds no point (marker) data")
     labels = labels[: pts.shape[1]]
+    if expected is not None and pts.shape[2] < expected:  # ezc3d stops at the end of the file silently
+        raise MarkerFileError(f"{path}: truncated: the header says {expected} frames, the file holds {pts.shape[2]}")
     rate = float(np.ravel(pt.get("RATE", {}).get("value", [c["header"]["points"]["frame_rate"]]))[0])
     units = str(np.ravel(pt.get("UNITS", {}).get("value", ["mm"]))[0]).strip().lower()
     if units not in _UNITS:
@@ -119,17 +135,42 @@ def read_c3d(path: str, up: str | None = None, first_frame: int = 0, last_frame:
     return _finish(labels, rate, xyz, path, unit_scale=_UNITS[units], up=up)
 
 
+def _trc_fields(line: str) -> list[str]:
+    """Header fields of a TRC line: separated by any run of tabs or spaces (OpenSim's own
+    examples put double tabs between the values of line 3)."""
+    return line.split()
+
+
+def _trc_row(line: str, width: int, path: str, lineno: int) -> list[float]:
+    """The ``width`` numbers of a data row. Tabs separate fields, and an empty field between two
+    tabs is a gap; a row written with runs of spaces instead is split on them. A row of another
+    length is an error: padding it would shift every later coordinate onto the wrong marker."""
+    parts = line.rstrip("\r\n").split("\t") if "\t" in line else line.split()
+    while len(parts) > width and not parts[-1].strip():  # trailing tabs
+        parts.pop()
+    if len(parts) != width and "\t" in line and len(line.split()) == width:  # runs of tabs, no gaps
+        parts = line.split()
+    if len(parts) != width:
+        raise MarkerFileError(f"{path}: line {lineno} has {len(parts)} fields, the header's markers need {width} "
+                              "(frame, time, then x y z per marker): the file is damaged or was cut")
+    try:
+        return [float(x) if x.strip() not in ("", "NaN", "nan") else np.nan for x in parts[2:]]
+    except ValueError as e:
+        raise MarkerFileError(f"{path}: line {lineno}: {e}") from None
+
+
 def read_trc(path: str, up: str = "y", first_frame: int = 0, last_frame: int | None = None) -> MarkerData:
-    """Read an OpenSim TRC file (tab separated; header with DataRate, NumFrames, NumMarkers, Units)."""
+    """Read an OpenSim TRC file (header with DataRate, NumFrames, NumMarkers, Units; tab-separated
+    rows, empty fields for gaps). Rows of the wrong length and files with fewer rows than the
+    header's NumFrames are refused."""
     if not os.path.isfile(path):
         raise MarkerFileError(f"{path}: no such file")
     with open(path, encoding="utf-8", errors="replace") as f:
         lines = f.read().splitlines()
     if len(lines) < 5 or not lines[0].startswith("PathFileType"):
         raise MarkerFileError(f"{path}: not a TRC file (the first line must start with 'PathFileType')")
-    keys = lines[1].split("\t")
-    vals = lines[2].split("\t")
-    hdr = {k.strip(): v.strip() for k, v in zip(keys, vals)}
+    keys, vals = _trc_fields(lines[1]), _trc_fields(lines[2])
+    hdr = dict(zip(keys, vals))
     try:
         rate = float(hdr["DataRate"])
         nframes = int(float(hdr["NumFrames"]))
@@ -139,21 +180,20 @@ def read_trc(path: str, up: str = "y", first_frame: int = 0, last_frame: int | N
         raise MarkerFileError(f"{path}: broken TRC header (line 2-3 need DataRate, NumFrames, NumMarkers, Units): {e}") from None
     if units not in _UNITS:
         raise MarkerFileError(f"{path}: unknown TRC units {units!r} (expected mm, cm or m)")
-    names = [x.strip() for x in lines[3].split("\t")[2:] if x.strip()]
+    label_fields = lines[3].split("\t") if "\t" in lines[3] else lines[3].split()
+    names = [x.strip() for x in label_fields[2:] if x.strip()]
     if len(names) != nmarkers:
         raise MarkerFileError(f"{path}: header says {nmarkers} markers but the label line names {len(names)}")
-    rows = []
-    for ln in lines[5:]:
-        if not ln.strip():
-            continue
-        parts = ln.split("\t")
-        vals = [float(x) if x.strip() not in ("", "NaN", "nan") else np.nan for x in parts[2: 2 + 3 * nmarkers]]
-        vals += [np.nan] * (3 * nmarkers - len(vals))
-        rows.append(vals)
+    width = 2 + 3 * nmarkers
+    rows = [_trc_row(ln, width, path, i + 1) for i, ln in enumerate(lines[5:], start=5) if ln.strip()]
     if not rows:
         raise MarkerFileError(f"{path}: the file holds no point (marker) data")
-    if len(rows) != nframes:
-        warnings.warn(f"{path}: header says {nframes} frames, the file has {len(rows)}", stacklevel=2)
+    if len(rows) < nframes:
+        raise MarkerFileError(f"{path}: truncated: the header says {nframes} frames, the file holds {len(rows)}")
+    if len(rows) > nframes:
+        msg = f"{path}: the header says {nframes} frames, the file holds {len(rows)}; all are read"
+        warnings.warn(msg, stacklevel=2)
+        log.warning(msg)
     xyz = np.asarray(rows, np.float64).reshape(len(rows), nmarkers, 3)[first_frame:last_frame]
     xyz[np.all(xyz == 0.0, axis=2)] = np.nan  # TRC exporters write 0 0 0 (or blanks) for gaps
     return _finish(names, rate, xyz, path, prefix_strip=False, unit_scale=_UNITS[units], up=up)
