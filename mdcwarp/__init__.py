@@ -6,7 +6,7 @@ Public API (everything else is internal):
 - data: :class:`MarkerData`, :func:`read_markers`
 - dynamics: :class:`Dynamics`
 - control: :class:`TaskSpec`, :class:`ControllerSettings`
-- fit: :func:`tai_chi` (synthetic ground truth), :func:`scale_and_register`
+- fit: :func:`tai_chi` (synthetic ground truth), :func:`fit_subject`
 - simulation: :class:`Reconstruction`, :class:`Trial`, :class:`SimSettings`, :class:`Result`
 - baselines: :class:`InverseKinematics`, :class:`IKSettings`
 - results: :func:`write_result`, :func:`read_result`, :class:`ResultWriter`
@@ -18,7 +18,7 @@ from .baselines import IKSettings, InverseKinematics
 from .control import ControllerSettings, TaskSpec
 from .data import MarkerData, read_markers
 from .dynamics import Dynamics
-from .fit import scale_and_register, tai_chi
+from .fit import fit_subject, tai_chi
 from .io import ResultWriter, read_result, write_result
 from .model import Model, build_human, load_markerset, to_mjcf
 from .result import Result
@@ -27,5 +27,5 @@ from .sim import Reconstruction, SimSettings, Trial
 __all__ = [
     "build_human", "Model", "load_markerset", "to_mjcf", "MarkerData", "tai_chi", "read_markers", "Dynamics",
     "TaskSpec", "ControllerSettings", "Reconstruction", "Trial", "SimSettings", "Result", "InverseKinematics",
-    "IKSettings", "write_result", "read_result", "ResultWriter", "scale_and_register", "__version__",
+    "IKSettings", "write_result", "read_result", "ResultWriter", "fit_subject", "__version__",
 ]

@@ -51,12 +51,13 @@ def test_cmu_85_02_whole_trial(shared_data):
 
 
 def test_hamner_running_whole_trial(shared_data):
-    """Hamner subject 02 running (60 Hz, 40 Delaware markers), scaled from the static trial;
+    """Hamner subject 02 running (60 Hz, 40 Delaware markers), scaled from the static trial, the
+    offsets re-registered on the motion's first second as the published figures are;
     measured 6.2 mm RMS, 36 mm max (before the ball joints and the shoulder girdle 9.4 mm; OpenSim
     4.6 IK on the registered model: 23 mm). The arms
     stay on the anatomical branch: shoulders and elbows within their limits (+5 degrees)."""
     assert (shared_data / "opensim" / "Hamner" / "subject02_running.trc").exists()
-    data, res = _run(["device=cpu", "plots=false", "data=hamner_running", "model.markerset=delaware",
+    data, res = _run(["device=cpu", "plots=false", "data=hamner_running", "model.markerset=delaware", "data.register=motion",
                       "markers=delaware_flat", "solver.cutoff_hz=8", "solver.dt=0.004", "gains.kp=6400", "gains.kv=160"])
     _check_whole(data, res, rms_mm=9.0, max_mm=50.0)
     from mdcwarp.model import build_human
@@ -71,6 +72,6 @@ def test_hamner_running_whole_trial(shared_data):
 
 def test_hamner_running_ik_baseline(shared_data):
     """The per-frame IK baseline on the same scaled model and start: measured 12.7 mm RMS."""
-    data, res = _run(["device=cpu", "plots=false", "data=hamner_running", "model.markerset=delaware",
+    data, res = _run(["device=cpu", "plots=false", "data=hamner_running", "model.markerset=delaware", "data.register=motion",
                       "markers=delaware_flat", "solver=ik", "solver.cutoff_hz=8"])
     _check_whole(data, res, rms_mm=16.0, max_mm=120.0)

@@ -5,5 +5,5 @@ up: null           # vertical axis of the file: null = from POINT:Y_SCREEN (z fo
 first_frame: 0
 last_frame: null
 static: null       # static trial for scaling; null = the first 10 frames of the file
-scale: true        # estimate stature/segment factors from marker pairs and register the markers
-register: motion   # re-register the marker offsets on the first second of the motion (static: keep the static ones)
+scale: true        # fit stature, segment factors and marker offsets to the static trial (offsets optional in the marker set)
+register: auto     # static: offsets from the static trial only | motion: re-registered on the motion's first second | auto: static when data.static is given

@@ -15,7 +15,7 @@ from ..control.tasks import ControllerSettings, TaskSpec
 from ..model.anthropometry import REFERENCE_MASS, REFERENCE_STATURE
 from ..sim.settings import SimSettings
 
-__all__ = ["ModelConf", "MarkersConf", "GainsConf", "DataConf", "SolverConf", "SweepConf", "TrackConf",
+__all__ = ["ModelConf", "MarkersConf", "GainsConf", "DataConf", "SolverConf", "SweepConf", "TrackConf", "MarkersetConf",
            "register_configs"]
 
 
@@ -62,7 +62,7 @@ class DataConf:
     static: Optional[str] = None  # noqa: UP045  static trial for scaling (default: the first frames)
     scale: bool = True  # estimate the subject's scaling and register the markers before tracking
     opensim_model: Optional[str] = None  # noqa: UP045  .osim model for OpenSim's IK in the comparison
-    register: str = "motion"  # also re-register marker offsets on the motion's first second: motion | static
+    register: str = "auto"  # offsets from: static (the static trial only) | motion (then re-registered on the motion's first second) | auto (static when data.static is given)
 
 
 @dataclass
@@ -129,6 +129,16 @@ class TrackConf:
     stream: str = "auto"  # stream recorded frames to the file chunk by chunk: auto (when > 2 GiB) | true | false
 
 
+@dataclass
+class MarkersetConf:
+    """experiments/markerset.py: fit a marker set's offsets (and the subject) to a static trial."""
+
+    model: ModelConf = field(default_factory=ModelConf)
+    data: DataConf = field(default_factory=DataConf)
+    out: Optional[str] = None  # noqa: UP045  the fitted set's YAML (default: <set name>_fitted.yaml in the output folder)
+    name: Optional[str] = None  # noqa: UP045  the fitted set's name (default: <set name>_fitted)
+
+
 def register_configs() -> None:
     """Put the schemas into Hydra's ConfigStore (idempotent)."""
     from pathlib import Path
@@ -140,6 +150,7 @@ def register_configs() -> None:
         OmegaConf.register_new_resolver("mdcwarp_root", lambda: str(Path(__file__).resolve().parents[2]))
     cs = ConfigStore.instance()
     cs.store(name="track_schema", node=TrackConf)
+    cs.store(name="markerset_schema", node=MarkersetConf)
     for group, node in (("model", ModelConf), ("markers", MarkersConf), ("gains", GainsConf), ("data", DataConf),
                         ("solver", SolverConf), ("sweep", SweepConf)):
         cs.store(group=group, name="schema", node=node)

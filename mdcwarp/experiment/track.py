@@ -18,7 +18,7 @@ import numpy as np
 from ..control.tasks import ControllerSettings
 from ..data.markerdata import MarkerData
 from ..data.readers import read_markers
-from ..fit.scaling import register_markers, scale_and_register, scaled_copy
+from ..fit.scaling import fit_subject, register_markers, scaled_copy
 from ..fit.synthetic import range_of_motion, tai_chi
 from ..model.human import Model, build_human
 from ..sim.reconstruct import Reconstruction
@@ -52,6 +52,13 @@ def model_from_config(mc: ModelConf) -> Model:
 
 def data_from_config(dc: DataConf, model: Model) -> MarkerData:
     if dc.kind in SYNTHETIC:
+        if dc.path:
+            raise ValueError(f"data.path={dc.path} is given but data={dc.kind} generates its motion: add data=c3d or "
+                             "data=trc to read the file")
+        unplaced = [m for m, o in zip(model.marker_names, model.marker_offset) if not np.all(np.isfinite(o))]
+        if unplaced:
+            raise ValueError(f"marker(s) {unplaced} have no offset in the marker set: "
+                             "synthetic motions need placed markers (fit the set first: experiments/markerset.py)")
         gen = model if float(dc.gen_scale) == 1.0 else scaled_copy(model, float(dc.gen_scale))
         kw = dict(duration=float(dc.duration), rate=float(dc.rate), gen_model=gen, noise_mm=float(dc.noise_mm),
                   gaps=int(dc.gaps), gap_length=float(dc.gap_length), seed=int(dc.seed))
@@ -146,13 +153,79 @@ def strict_json(obj):
     return obj
 
 
-def build_job(cfg):
+def _trim_unseen(d: MarkerData, names) -> MarkerData:
+    """``d`` without its leading and trailing frames in which no marker of the set is seen (a subject
+    still outside the capture volume): the simulation starts on the first frame that has markers."""
+    use = [m for m in names if m in d.labels]
+    seen = d.valid[:, d.index(use)].any(1) if use else np.zeros(d.nframes, bool)
+    if not seen.any():
+        raise ValueError(f"{d.source}: no marker of the marker set is seen in any frame (labels {d.labels})")
+    first, last = int(np.argmax(seen)), int(d.nframes - 1 - np.argmax(seen[::-1]))
+    if first == 0 and last == d.nframes - 1:
+        return d
+    log.info("%s: frames %d-%d see no marker of the set and are left out; the reconstruction covers frames %d-%d "
+             "(time 0 = frame %d)", d.source, *((0, first - 1) if first else (last + 1, d.nframes - 1)), first, last, first)
+    out = d.select(d.labels, frames=slice(first, last + 1))
+    out.meta["first_frame"] = int(d.meta.get("first_frame", 0)) + first
+    return out
+
+
+def _static_trial(dc: DataConf, motion: MarkerData) -> tuple[MarkerData, str]:
+    """The frames the subject is fitted on, and their description: the static trial when given (read
+    with the motion's ``data.up``), else the motion's first 10 frames."""
+    if dc.static:
+        kw = {"up": dc.up} if dc.up else {}
+        static = read_markers(str(dc.static), **kw)
+        return static, f"static trial {dc.static} ({static.nframes} frames)"
+    n = min(10, motion.nframes)
+    seen = np.convolve(motion.valid.sum(1), np.ones(n), mode="valid")  # markers seen in each window of n frames
+    f0 = int(np.argmax(seen))  # the first window that sees the most
+    where = f"the motion's frames {f0}-{f0 + n - 1} (no data.static given; the first {n} frames that see the most markers)"
+    return motion.select(motion.labels, frames=slice(f0, f0 + n)), where
+
+
+def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass: float) -> tuple[Model, dict]:
+    """Scale the subject and place its markers (``data.scale``, ``data.register``); returns the
+    model and a record of what the offsets were fitted on (written to the summary and the file)."""
+    static, where = _static_trial(dc, motion)
+    register = dc.register
+    if register not in ("auto", "static", "motion"):
+        raise ValueError(f"data.register={register!r}: use auto (static when data.static is given, else motion), static or motion")
+    if register == "auto":
+        register = "static" if dc.static else "motion"
+    if dc.scale:
+        model, fit = fit_subject(model, static, mass=mass, fitted_on=where)
+        record = {"stature_m": fit.stature, "segment_scale": fit.segment_scale, "static_rms_mm": 1e3 * fit.rms_after,
+                  "warnings": fit.warnings}
+    else:
+        unplaced = [m for m, o in zip(model.marker_names, model.marker_offset) if not np.all(np.isfinite(o))]
+        if unplaced:
+            raise ValueError(f"marker(s) {unplaced} have no offset in the marker set: keep data.scale=true to fit them "
+                             "from the static trial")
+        model, before, after = register_markers(model, static)
+        log.info("markers registered on %s without scaling: fit RMS %.1f mm -> %.1f mm", where, 1e3 * before, 1e3 * after)
+        record = {"stature_m": model.stature, "segment_scale": dict(model.segment_scale), "static_rms_mm": 1e3 * after,
+                  "warnings": []}
+    record["scaled"] = bool(dc.scale)
+    record["offsets_fitted_on"] = where
+    if register == "motion" and dc.static:  # opt-in: re-register the offsets on the motion's first second
+        first = motion.select(motion.labels, frames=slice(0, max(2, int(motion.rate))))
+        model, before, after = register_markers(model, first)
+        log.info("markers re-registered on the first second of the motion (data.register=motion): fit RMS %.1f mm -> "
+                 "%.1f mm; the scored data took part in the fit", 1e3 * before, 1e3 * after)
+        record["offsets_fitted_on"] = f"{where}, then re-registered on the motion's first second"
+    record["registration"] = "motion" if (register == "motion" or not dc.static) else "static"
+    return model, record
+
+
+def build_job(cfg, subject: dict | None = None):
     """Models, data items and trials of a job (sweeps expanded into the trial axis). For marker
-    files the subject is scaled and the markers registered first (static trial or first frames)."""
+    files the subject is scaled and the markers placed first (:func:`fit_subject_from_config`);
+    what they were fitted on goes into ``subject`` when a dict is given."""
     cfg = job_config(cfg)
     mc, dc = cfg.model, cfg.data
     levels = [list(lv) for lv in cfg.markers.levels]
-    trials, model_keys, data_keys = expand_trials(levels, cfg.gains, cfg.sweep)
+    data_keys = list(dict.fromkeys(cfg.sweep.seeds)) if cfg.sweep.seeds else [None]  # one data item per seed
     base_model = model_from_config(mc)
     data = []
     if dc.kind in SYNTHETIC:
@@ -161,22 +234,21 @@ def build_job(cfg):
     else:
         if any(seed is not None for seed in data_keys):
             raise ValueError("sweep.seeds applies to synthetic data only (data=tai_chi or data=rom)")
-        data.append(data_from_config(dc, base_model))
+        data.append(_trim_unseen(data_from_config(dc, base_model), base_model.marker_names))
         missing = [m for m in base_model.marker_names if m not in data[0].labels]
         unmapped = [m for m in data[0].labels if m not in base_model.marker_names]
         if unmapped:
             log.info("labels in %s without a model marker (ignored): %s", data[0].source, unmapped)
         if missing:
             log.info("model markers (%s) absent from the data: %s", mc.markerset, missing)
-        if dc.scale:
-            static = read_markers(str(dc.static)) if dc.static else data[0].select(
-                [m for m in data[0].labels], frames=slice(0, min(10, data[0].nframes)))
-            base_model, report = scale_and_register(base_model, static, mc.markerset, mass=float(mc.mass))
-            if dc.register == "motion":  # re-register the offsets on the motion's first second
-                first = data[0].select(data[0].labels, frames=slice(0, max(2, int(data[0].rate))))
-                base_model, before, after = register_markers(base_model, first)
-                log.info("markers re-registered on the first second of the motion: fit RMS %.1f mm -> %.1f mm",
-                         1e3 * before, 1e3 * after)
+        base_model, record = fit_subject_from_config(dc, base_model, data[0], float(mc.mass))
+        if subject is not None:
+            subject.update(record)
+    if any("*" in lv for lv in levels):  # markers=all: every model marker the data contain
+        seen = set().union(*({lb for lb, v in zip(d.labels, d.valid.any(0)) if v} for d in data))
+        every = [m for m in base_model.marker_names if m in seen]
+        levels = [[m for x in lv for m in (every if x == "*" else [x])] for lv in levels]
+    trials, model_keys, data_keys = expand_trials(levels, cfg.gains, cfg.sweep)
     models = [scaled_copy(base_model, scale, dict(segs)) for scale, segs in model_keys]
     return models, data, trials
 
@@ -252,13 +324,18 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
 
     cfg = job_config(cfg)
     os.makedirs(outdir, exist_ok=True)
-    models, data, trials = build_job(cfg)
+    subject = {}
+    models, data, trials = build_job(cfg, subject)
     rec = make_solver(cfg, models, data, trials)
     log.info("reconstructing %s: %d frames at %g Hz, %d DoF, %d trial(s) (%d model variant(s), %d data item(s)) on %s (%s)",
              data[0].source, data[0].nframes, data[0].rate, models[0].n, len(trials), len(models), len(data),
              rec.device, cfg.dtype)
     path = os.path.join(outdir, cfg.results)
     attrs = {"overrides": " ".join(overrides or [])}
+    if subject:  # which data the marker offsets were fitted on, and the fitted subject
+        attrs.update({"subject_offsets_fitted_on": subject["offsets_fitted_on"], "subject_registration": subject["registration"],
+                      "subject_stature_m": subject["stature_m"], "subject_static_rms_mm": subject["static_rms_mm"],
+                      "subject_segment_scale": json.dumps(subject["segment_scale"])})
     if _should_stream(cfg, rec):
         m0 = models[0]
         names = {"qpos": m0.q_names, "dof": m0.dof_names, "coordinate": m0.coord_names,
@@ -282,6 +359,8 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
     best = min((r for r in rows if r["status"] == "ok" and np.isfinite(r["rms_controlled_mm"])),
                key=lambda r: r["rms_controlled_mm"], default=None)
     summary["best"] = best
+    if subject:
+        summary["subject"] = subject
     with open(os.path.join(outdir, "summary.json"), "w") as f:
         json.dump(strict_json(summary), f, indent=1, allow_nan=False)
     figs = []

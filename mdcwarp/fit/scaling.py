@@ -1,101 +1,102 @@
-"""Subject scaling from a static trial and marker registration (as OpenSim's Scale tool does).
+"""The subject from a static trial: stature, segment length factors, posture and marker offsets.
 
-1. ``estimate_scaling``: per segment group, the ratio of marker-pair distances measured in the
-   static frames to the same distances on the generic model in its standing (zero) pose gives a
-   length factor; the stature follows from their median, per-segment factors from the rest.
-2. ``register_markers``: with the scaled model fitted to the static frames by least squares, each
-   marker's offset on its segment is set to where the data put it (the "marker placer"), and the
-   residual before and after is reported.
+:func:`fit_subject` needs only each marker's segment; an offset the marker set gives is a prior.
+One regularised least-squares problem over the static posture, the stature factor and one length
+factor per segment places the model in the (time-averaged) static frame. Each marker's position in
+its segment frame then has to look plausible:
+
+- a marker with a prior offset should sit near that offset (scaled with its segment): this is the
+  marker-pair scaling of OpenSim's Scale tool written for every pair at once, since the distances
+  between the markers on one segment, or on two segments joined by a joint, are matched together;
+- a marker without one should sit on the skin around its segment's long axis (``Model.segment_axes``):
+  at a common distance from the axis for all markers of the segment (the segment's radius, fitted),
+  and not beyond the joints that end the axis by more than a small margin. The joints that bound the
+  axes are what carry the stature and the segment lengths here.
+
+The length factors are pulled toward de Leva's proportions (factor 1) and left and right toward
+each other, and bounded. Then each marker's offset is registered: set to where the static frames
+put it in the fitted model (``register_markers``), the "marker placer" step.
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..data.markerdata import MarkerData
 from ..dynamics import Dynamics
-from ..model.human import Model, build_human
+from ..model.human import MarkerSet, Model, build_human
+from ..model.skeleton import BALL, FIT_RANGE
 from .initial import least_squares_posture, rigid_yaw_start
 
-__all__ = ["SCALE_PAIRS", "ScalingReport", "estimate_scaling", "register_markers", "scale_and_register", "scaled_copy"]
+__all__ = ["SubjectFit", "fit_subject", "register_markers", "scaled_copy", "fitted_markerset", "plausibility"]
 
 log = logging.getLogger("mdcwarp")
 
-SCALE_PAIRS = {
-    "cmu41": {
-        "pelvis": [("LFWT", "RFWT"), ("LBWT", "RBWT")],
-        "torso": [("CLAV", "STRN"), ("C7", "T10")],
-        "head": [("LFHD", "LBHD"), ("RFHD", "RBHD")],
-        "upper_arm": [("LSHO", "LELB"), ("RSHO", "RELB")],
-        "forearm": [("LELB", "LWRA"), ("RELB", "RWRA")],
-        "hand": [("LWRA", "LFIN"), ("RWRA", "RFIN")],
-        "thigh": [("LFWT", "LKNE"), ("RFWT", "RKNE")],
-        "shank": [("LKNE", "LANK"), ("RKNE", "RANK")],
-        "foot": [("LHEE", "LTOE"), ("RHEE", "RTOE")],
-    },
-    "delaware": {
-        "pelvis": [("R.ASIS", "L.ASIS")],
-        "torso": [("R.Acromium", "R.ASIS"), ("L.Acromium", "L.ASIS")],
-        "head": [("R.Temple", "L.Temple"), ("Top.Head", "Sternum")],
-        "upper_arm": [("R.Acromium", "R.Elbow"), ("L.Acromium", "L.Elbow")],
-        "forearm": [("R.Elbow", "R.Wrist.Lat"), ("L.Elbow", "L.Wrist.Lat")],
-        "thigh": [("R.ASIS", "R.Knee.Lat"), ("L.ASIS", "L.Knee.Lat")],
-        "shank": [("R.Knee.Lat", "R.Ankle.Lat"), ("L.Knee.Lat", "L.Ankle.Lat")],
-        "foot": [("R.Heel", "R.Toe.Tip"), ("L.Heel", "L.Toe.Tip")],
-    },
-}
-"""Marker pairs per segment group and marker set (pairs missing from the data are skipped)."""
+PRIOR_SD = 0.02
+"""[m] how far a marker may sit from its prior offset (skin, placement by hand), unless the marker
+set gives the marker its own ``offset_sd`` (a cluster placed by guess, say)."""
+SURFACE_SD = 0.015
+"""[m] spread of the marker-to-axis distances of one segment's markers about the segment's radius."""
+AXIS_MARGIN = 0.08
+"""How far beyond the joint at either end of its axis a marker may sit, as a fraction of the axis."""
+AXIS_MARGIN_SD = 0.005
+"""[m] softness of that bound."""
+SCALE_SD = 0.08
+"""Standard deviation of a segment's log length factor about de Leva's proportions."""
+SIDES_SD = 0.03
+"""Standard deviation of the log ratio of a left and a right segment's factors."""
+REACH_GROUPS = ("upper_arm", "forearm", "thigh", "shank")
+"""Long bones whose markers reach their distal joint: every marker protocol puts a landmark there
+(epicondyles, styloids, malleoli), so such a segment is no longer than its farthest marker by more
+than ``REACH_SLACK``, nor shorter by more than that. This is what bounds the segment lengths, and
+so the stature, on a static trial."""
+REACH_SLACK = 0.03
+"""Fraction of the axis the farthest marker of a long bone may stop short of, or pass, its distal joint."""
+REACH_SD = 0.005
+"""[m] softness of that bound."""
+POSTURE_SD = 1.0
+"""[rad] pull of the static posture toward the upright zero pose (fixes turns the markers leave free)."""
+FACTOR_BOUNDS = (0.6, 1.6)
+"""Bounds of every fitted factor (the plausibility warnings start well inside them)."""
+LOSS = "soft_l1"
+"""Robust loss of the fit: a marker whose prior is wrong (a cluster placed by guess) or that sits
+off its segment's surface costs linearly, not quadratically, beyond one standard deviation."""
+STATURE_BOUNDS = (1.0, 2.4)
+"""[m] bounds of the fitted stature."""
+
+PLAUSIBLE_STATURE = (1.4, 2.1)
+"""[m] statures outside this range are reported."""
+PLAUSIBLE_FACTOR = (0.7, 1.4)
+"""Segment factors outside this range are reported."""
+PLAUSIBLE_ASYMMETRY = 0.10
+"""Left/right factor differences above this fraction are reported."""
+PLAUSIBLE_PRIOR_DISTANCE = 0.05
+"""[m] markers registered farther than this from their prior offset are reported..."""
+PRIOR_WARN_SDS = 2.0
+"""... or farther than this many of the marker's ``offset_sd`` when that is larger."""
 
 
 @dataclass
-class ScalingReport:
+class SubjectFit:
+    """What :func:`fit_subject` found. Lengths in metres."""
+
     stature: float  # [m]
-    segment_scale: dict  # group -> factor
-    pair_ratios: dict  # group -> list of measured/model distance ratios
-    rms_before: float = float("nan")  # [m] static-fit marker RMS with generic offsets
-    rms_after: float = float("nan")  # [m] after registering the offsets
-    registered: list | None = None  # markers whose offsets were registered
+    segment_scale: dict  # segment -> length factor (relative to de Leva's proportions at that stature)
+    fitted_on: str  # which data the scaling and the offsets were fitted on
+    rms_before: float = float("nan")  # [m] static-fit residual of the markers with prior offsets (NaN: none)
+    rms_after: float = float("nan")  # [m] static-fit marker RMS after registering the offsets
+    registered: list = field(default_factory=list)  # markers whose offsets were registered
+    prior_distance: dict = field(default_factory=dict)  # marker -> [m] registered offset minus its prior
+    prior_limit: dict = field(default_factory=dict)  # marker -> [m] distance beyond which that is reported
+    warnings: list = field(default_factory=list)  # plausibility messages
 
 
-def _mean_static(data: MarkerData, labels) -> np.ndarray:
-    idx = data.index(labels)
-    with np.errstate(invalid="ignore"):
-        return np.nanmean(data.xyz[:, idx], axis=0)  # (K, 3)
-
-
-def estimate_scaling(generic: Model, static: MarkerData, markerset: str, mass: float | None = None,
-                     sex: str | None = None) -> tuple[Model, ScalingReport]:
-    """Scaled model from marker-pair distances of the static frames (mean over frames)."""
-    pairs = SCALE_PAIRS.get(markerset, {})
-    if not pairs:
-        raise ValueError(f"no scaling marker pairs for marker set {markerset!r}: known {sorted(SCALE_PAIRS)}")
-    dyn = Dynamics(generic, trials=1, dtype="float64", device="cpu")
-    x0 = dyn.marker_positions(generic.neutral_q()[None])[0]
-    ratios = {}
-    for group, plist in pairs.items():
-        r = []
-        for a, b in plist:
-            if a in static.labels and b in static.labels and a in generic.marker_names and b in generic.marker_names:
-                pa, pb = _mean_static(static, [a, b])
-                ia, ib = generic.marker_index([a, b])
-                dm = np.linalg.norm(x0[ia] - x0[ib])
-                dd = np.linalg.norm(pa - pb)
-                if np.isfinite(dd) and dm > 1e-6:
-                    r.append(float(dd / dm))
-        if r:
-            ratios[group] = r
-    if not ratios:
-        raise ValueError(f"{static.source}: none of the scaling marker pairs of {markerset!r} are present")
-    factors = {g: float(np.mean(r)) for g, r in ratios.items()}
-    k = float(np.median(list(factors.values())))
-    seg = {g: f / k for g, f in factors.items()}
-    model = scaled_copy(generic, k, seg, mass=mass)
-    if sex and sex != generic.sex:
-        raise ValueError("estimate_scaling keeps the generic model's sex; build the generic model with the other sex")
-    return model, ScalingReport(model.stature, seg, ratios)
+def _segment_names_of(model: Model) -> list[str]:
+    return [model.segment_names[model.dof_segment[link]] if link >= 0 else model.segment_names[0]
+            for link in model.marker_link]
 
 
 def scaled_copy(model: Model, stature_factor: float = 1.0, segment_scale: dict | None = None,
@@ -113,14 +114,18 @@ def scaled_copy(model: Model, stature_factor: float = 1.0, segment_scale: dict |
         old = model.segment_scale.get(name, model.segment_scale.get(group, 1.0))
         rel[name] = seg.get(name, seg.get(group, 1.0)) / old
     offs = model.marker_offset.copy()
-    for i, link in enumerate(model.marker_link):
-        sname = model.segment_names[model.dof_segment[link]] if link >= 0 else "pelvis"
+    for i, sname in enumerate(_segment_names_of(model)):
         offs[i] = offs[i] * k * rel[sname]
-    return replace(new, marker_names=list(model.marker_names), marker_link=model.marker_link.copy(), marker_offset=offs)
+    return replace(new, marker_names=list(model.marker_names), marker_link=model.marker_link.copy(), marker_offset=offs,
+                   marker_offset_sd=model.marker_offset_sd.copy())
 
 
-def register_markers(model: Model, static: MarkerData, markers=None) -> tuple[Model, float, float]:
+def register_markers(model: Model, static: MarkerData, markers=None, q0: np.ndarray | None = None) -> tuple[Model, float, float]:
     """Fit the model to the static frames and move each marker's offset to the data.
+    Markers without an offset (NaN) are left out of the posture fit and placed by it. ``q0``
+    (nq,): a posture known to be close (the subject fit's), from which an unbounded
+    Levenberg-Marquardt fit of all frames at once suffices; else each frame is fitted inside the
+    joint limits from a rigid start.
     Returns (registered model, RMS before [m], RMS after [m]) over the static frames."""
     names = [m for m in (markers or model.marker_names) if m in static.labels]
     idx_model = model.marker_index(names)
@@ -129,9 +134,14 @@ def register_markers(model: Model, static: MarkerData, markers=None) -> tuple[Mo
     tgt = np.full((len(frames), model.nmarkers, 3), np.nan)
     tgt[:, idx_model] = static.xyz[frames][:, static.index(names)]
     w = np.all(np.isfinite(tgt), axis=2).astype(float)
-    dyn = Dynamics(model, trials=len(frames), dtype="float64", device="cpu")
-    q0 = rigid_yaw_start(dyn, tgt, w)
-    q, rms_before = least_squares_posture(dyn, tgt, w, q0, prior=1e-4)
+    placed = np.all(np.isfinite(model.marker_offset), axis=1)
+    fit_model = replace(model, marker_offset=np.where(placed[:, None], model.marker_offset, 0.0))
+    dyn = Dynamics(fit_model, trials=len(frames), dtype="float64", device="cpu")
+    wp = w * placed[None]
+    if q0 is None:
+        q, rms_before = least_squares_posture(dyn, tgt, wp, rigid_yaw_start(dyn, tgt, wp), prior=1e-4)
+    else:
+        q, rms_before = least_squares_posture(dyn, tgt, wp, np.tile(q0, (len(frames), 1)), prior=1e-4, limits=False)
     R, p = dyn.forward_kinematics(q)
     offs = model.marker_offset.copy()
     for i in idx_model:
@@ -142,19 +152,274 @@ def register_markers(model: Model, static: MarkerData, markers=None) -> tuple[Mo
         local = np.einsum("fji,fj->fi", R[ok, link], tgt[ok, i] - p[ok, link])  # R^T (x - p)
         offs[i] = local.mean(0)
     reg = replace(model, marker_offset=offs)
-    dyn2 = Dynamics(reg, trials=len(frames), dtype="float64", device="cpu")
+    dyn2 = Dynamics(replace(reg, marker_offset=np.nan_to_num(offs)), trials=len(frames), dtype="float64", device="cpu")
     x = dyn2.marker_positions(q)
     r = np.where(w[..., None] > 0, x - np.nan_to_num(tgt), 0.0)
     rms_after = float(np.sqrt((r ** 2).sum() / max(w.sum(), 1)))
     return reg, float(np.median(rms_before)), rms_after
 
 
-def scale_and_register(generic: Model, static: MarkerData, markerset: str, mass: float | None = None):
-    """estimate_scaling then register_markers; logs and returns (model, ScalingReport)."""
-    model, rep = estimate_scaling(generic, static, markerset, mass)
-    model, rep.rms_before, rep.rms_after = register_markers(model, static)
-    rep.registered = [m for m in model.marker_names if m in static.labels]
-    log.info("scaled to stature %.3f m (segment factors %s); static fit RMS %.1f mm with generic offsets, %.1f mm "
-             "after registering %d markers", rep.stature, {k: round(v, 3) for k, v in rep.segment_scale.items()},
-             1e3 * rep.rms_before, 1e3 * rep.rms_after, len(rep.registered))
-    return model, rep
+class _Problem:
+    """The static fit's residuals r(x), x = (posture step [n], log stature factor, log segment
+    factors [nseg], segment radii [nseg]); finite-difference Jacobians batched in Warp launches."""
+
+    def __init__(self, generic: Model, targets: np.ndarray, mass: float):
+        self.g = generic
+        self.mass = mass
+        self.X = targets  # (K, 3) [m] static positions of the markers used (model order)
+        self.used = np.flatnonzero(np.all(np.isfinite(targets), axis=1))
+        self.seg_of = np.array([generic.segment_names.index(s) for s in _segment_names_of(generic)])
+        self.prior = np.all(np.isfinite(generic.marker_offset), axis=1)
+        self.prior_sd = _prior_sd(generic)
+        self.nseg = len(generic.segment_names)
+        self.n = generic.n
+        self.sides = [(generic.segment_names.index(a), generic.segment_names.index(a[:-2] + "_r"))
+                      for a in generic.segment_names if a.endswith("_l")]
+        carried = set(self.seg_of[self.used][~self.prior[self.used]])
+        self.radius_segments = sorted(carried)  # segments whose radius is fitted
+        self.radius_of = np.array([self.radius_segments.index(s) if s in carried else -1 for s in self.seg_of])
+        self.generic_factor = np.array([_factor(generic, s) for s in range(self.nseg)])
+        groups = [n[:-2] if n.endswith(("_l", "_r")) else n for n in generic.segment_names]
+        self.reach_segments = sorted({int(s) for s in self.seg_of[self.used] if groups[s] in REACH_GROUPS})
+        self.q_base = generic.neutral_q()
+        lin = generic.dof_type != BALL
+        lin &= ~generic.root_dofs
+        self.lin = lin
+        lo = np.where(lin, generic.q_lower, -np.inf)
+        hi = np.where(lin, generic.q_upper, np.inf)
+        for name, (lo_deg, hi_deg) in FIT_RANGE.items():
+            if name in generic.dof_names:
+                j = generic.dof_names.index(name)
+                lo[j], hi[j] = max(lo[j], np.deg2rad(lo_deg)), min(hi[j], np.deg2rad(hi_deg))
+        self.q_lo, self.q_hi = lo, hi
+
+    # parameters ------------------------------------------------------------------------------
+    def split(self, x):
+        n, S = self.n, self.nseg
+        return x[:n], x[n], x[n + 1: n + 1 + S], x[n + 1 + S:]
+
+    def model(self, logk: float, logf: np.ndarray) -> Model:
+        seg = {name: float(np.exp(v)) for name, v in zip(self.g.segment_names, logf)}
+        return build_human(self.g.stature * float(np.exp(logk)), self.mass, self.g.sex, self.g.root, seg, markerset=None)
+
+    def frames(self, models: list[Model], qs: np.ndarray):
+        """Segment rotations (B, nseg, 3, 3) and origins (B, nseg, 3) of posture qs[b] on models[b]."""
+        if all(m is models[0] for m in models):  # one model: one upload
+            dyn = Dynamics(models[0], trials=len(models), dtype="float64", device="cpu")
+        else:
+            dyn = Dynamics(models, trials=len(models), model_id=np.arange(len(models)), dtype="float64", device="cpu")
+        R, p = dyn.forward_kinematics(qs)
+        links = models[0].segment_link
+        return R[:, links], p[:, links]
+
+    def residuals_of(self, models, qs, logf, radii, dq):
+        """(B, nres) residuals of B parameter sets: models[b] in posture qs[b] with log factors
+        logf (B, nseg), radii (B, nradius) and posture steps dq (B, n)."""
+        R, p = self.frames(models, qs)
+        B = len(models)
+        used, seg = self.used, self.seg_of[self.used]
+        U = np.einsum("bkji,bkj->bki", R[:, seg], self.X[used][None] - p[:, seg])  # markers in their segment frames
+        axes = np.array([m.segment_axes() for m in models])  # (B, nseg, 2, 3)
+        a, e = axes[:, seg, 0], axes[:, seg, 1] - axes[:, seg, 0]
+        length = np.linalg.norm(e, axis=2)  # (B, K)
+        e = e / length[..., None]
+        d = U - a
+        t = np.einsum("bki,bki->bk", d, e)
+        rho = np.linalg.norm(d - t[..., None] * e, axis=2)
+        k_rel = np.array([m.stature for m in models]) / self.g.stature
+        f_rel = np.exp(logf) / self.generic_factor[None]  # (B, nseg)
+        pr = self.prior[used]
+        prior_res = ((U[:, pr] - self.g.marker_offset[used][pr][None] * (k_rel[:, None] * f_rel[:, seg[pr]])[..., None])
+                     / self.prior_sd[used][pr][None, :, None])
+        free = ~pr
+        surface = (rho[:, free] - radii[:, self.radius_of[used][free]]) / SURFACE_SD
+        far = np.where(np.isin(seg, self.reach_segments), REACH_SLACK, AXIS_MARGIN)[free]
+        L = length[:, free]
+        over = np.maximum(0.0, -t[:, free] - AXIS_MARGIN * L) + np.maximum(0.0, t[:, free] - (1.0 + far) * L)
+        reach = []
+        for s in self.reach_segments:
+            on = seg == s
+            tmax = (t[:, on] / length[:, on]).max(1)
+            reach.append(np.maximum(0.0, (1.0 - REACH_SLACK) - tmax) * length[:, on][:, 0] / REACH_SD)
+        reach = np.array(reach).T.reshape(B, -1)
+        sides = (logf[:, [i for i, _ in self.sides]] - logf[:, [j for _, j in self.sides]]) / SIDES_SD
+        return np.concatenate([prior_res.reshape(B, -1), surface, over / AXIS_MARGIN_SD, reach, logf / SCALE_SD, sides,
+                               dq[:, ~self.g.root_dofs] / POSTURE_SD], axis=1)
+
+    def evaluate(self, x):
+        dq, logk, logf, radii = self.split(x)
+        q = self.g.integrate(self.q_base, dq)
+        return self.residuals_of([self.model(logk, logf)], q[None], logf[None], radii[None], dq[None])[0]
+
+    def jacobian(self, x, h: float = 1e-6):
+        dq, logk, logf, radii = self.split(x)
+        n, S = self.n, self.nseg
+        m0 = self.model(logk, logf)
+        q = self.g.integrate(self.q_base, dq)
+        r0 = self.residuals_of([m0], q[None], logf[None], radii[None], dq[None])[0]
+        J = np.zeros((r0.size, x.size))
+        # posture columns: one model, n postures
+        steps = dq[None] + h * np.eye(n)
+        qs = self.g.integrate(np.tile(self.q_base, (n, 1)), steps)
+        rows = self.residuals_of([m0] * n, qs, np.tile(logf, (n, 1)), np.tile(radii, (n, 1)), steps)
+        J[:, :n] = ((rows - r0) / h).T
+        # stature and segment-factor columns: 1 + S models, one posture
+        lfs = np.tile(logf, (1 + S, 1))
+        lks = np.full(1 + S, logk)
+        lks[0] += h
+        lfs[np.arange(1, 1 + S), np.arange(S)] += h
+        models = [self.model(lk, lf) for lk, lf in zip(lks, lfs)]
+        rows = self.residuals_of(models, np.tile(q, (1 + S, 1)), lfs, np.tile(radii, (1 + S, 1)), np.tile(dq, (1 + S, 1)))
+        J[:, n: n + 1 + S] = ((rows - r0) / h).T
+        # radius columns: each surface row depends on its segment's radius alone, with slope -1/SURFACE_SD
+        used = self.used
+        free = ~self.prior[used]
+        first = 3 * int(self.prior[used].sum())
+        for row, c in enumerate(self.radius_of[used][free]):
+            J[first + row, n + 1 + S + c] = -1.0 / SURFACE_SD
+        return J
+
+
+def _prior_sd(model: Model) -> np.ndarray:
+    """(M,) [m] each marker's prior standard deviation (the set's ``offset_sd``, else PRIOR_SD)."""
+    sd = model.marker_offset_sd if model.marker_offset_sd.size == model.nmarkers else np.full(model.nmarkers, np.nan)
+    return np.where(np.isfinite(sd), sd, PRIOR_SD)
+
+
+def _factor(model: Model, si: int) -> float:
+    from ..model.segments import segment_factor
+
+    return segment_factor(model.segment_scale, model.segment_names[si])
+
+
+def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, fitted_on: str = "") -> tuple[Model, SubjectFit]:
+    """The subject scaled and its markers placed from a static trial (see the module docstring).
+
+    Args:
+        generic: the unscaled model with its marker set (offsets NaN where only the segment is known).
+        static: static frames (their mean position per marker is fitted; markers never valid are left out).
+        mass: body mass [kg] (default: the generic model's).
+        fitted_on: description of ``static`` for the report.
+
+    Returns:
+        (fitted model with registered offsets, :class:`SubjectFit`). Markers the static frames lack
+        keep their prior offset; a marker with neither is dropped with a warning.
+    """
+    from scipy.optimize import least_squares  # noqa: PLC0415 (set-up only)
+
+    mass = float(generic.body_mass if mass is None else mass)
+    names = [m for m in generic.marker_names if m in static.labels]
+    if len(names) < 3:
+        raise ValueError(f"{static.source}: only {len(names)} of the marker set's labels are in the static trial "
+                         f"(it has {static.labels}); the marker set must name the file's labels")
+    X = np.full((generic.nmarkers, 3), np.nan)
+    with np.errstate(invalid="ignore"):
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            X[generic.marker_index(names)] = np.nanmean(static.xyz[:, static.index(names)], axis=0)
+    prob = _Problem(generic, X, mass)
+    start = _start(generic, prob)
+    n, S = prob.n, prob.nseg
+    x0 = np.concatenate([start, [0.0], np.zeros(S), np.full(len(prob.radius_segments), 0.05)])
+    lo = np.concatenate([np.where(prob.lin, prob.q_lo - prob.q_base[generic.dof_qadr], -np.inf),
+                         [np.log(STATURE_BOUNDS[0] / generic.stature)], np.full(S, np.log(FACTOR_BOUNDS[0])),
+                         np.zeros(len(prob.radius_segments))])
+    hi = np.concatenate([np.where(prob.lin, prob.q_hi - prob.q_base[generic.dof_qadr], np.inf),
+                         [np.log(STATURE_BOUNDS[1] / generic.stature)], np.full(S, np.log(FACTOR_BOUNDS[1])),
+                         np.full(len(prob.radius_segments), 0.3)])
+    x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
+    sol = least_squares(prob.evaluate, x0, jac=prob.jacobian, bounds=(lo, hi), method="trf", max_nfev=200, x_scale="jac",
+                        loss=LOSS)
+    dq, logk, logf, _ = prob.split(sol.x)
+    log.debug("static posture %s", dict(zip(generic.coord_names, np.rad2deg(generic.coordinates(generic.integrate(prob.q_base, dq))).round(1))))
+    seg = {name: round(float(np.exp(v)), 4) for name, v in zip(generic.segment_names, logf)}
+    fitted = prob.model(logk, logf)
+    # the prior offsets move with their segments; the others wait for registration
+    k_rel = fitted.stature / generic.stature
+    offs = generic.marker_offset.copy()
+    for i, s in enumerate(prob.seg_of):
+        offs[i] = offs[i] * k_rel * seg[generic.segment_names[s]] / _factor(generic, s)
+    # markers without a prior go where the static posture puts them, then every marker is registered
+    R, p = prob.frames([fitted], generic.integrate(prob.q_base, dq)[None])
+    for i in prob.used:
+        if not prob.prior[i]:
+            s = prob.seg_of[i]
+            offs[i] = R[0, s].T @ (X[i] - p[0, s])
+    fitted = replace(fitted, marker_names=list(generic.marker_names), marker_link=generic.marker_link.copy(), marker_offset=offs,
+                     marker_offset_sd=generic.marker_offset_sd.copy())
+    registered, before, after = register_markers(fitted, static, names, q0=generic.integrate(prob.q_base, dq))
+    unplaced = [m for m, o in zip(registered.marker_names, registered.marker_offset) if not np.all(np.isfinite(o))]
+    if unplaced:
+        msg = f"marker(s) {unplaced} have no offset in the marker set and no sample in the static trial: dropped"
+        log.warning(msg)
+        keep = [i for i, m in enumerate(registered.marker_names) if m not in unplaced]
+        registered = replace(registered, marker_names=[registered.marker_names[i] for i in keep],
+                             marker_link=registered.marker_link[keep], marker_offset=registered.marker_offset[keep],
+                             marker_offset_sd=registered.marker_offset_sd[keep] if registered.marker_offset_sd.size else registered.marker_offset_sd)
+    prior_distance, prior_limit = {}, {}
+    for i, m in enumerate(fitted.marker_names):
+        if prob.prior[i] and m in names:
+            j = registered.marker_names.index(m)
+            prior_distance[m] = float(np.linalg.norm(registered.marker_offset[j] - offs[i]))
+            prior_limit[m] = max(PLAUSIBLE_PRIOR_DISTANCE, PRIOR_WARN_SDS * float(prob.prior_sd[i]))
+    report = SubjectFit(stature=registered.stature, segment_scale=seg, fitted_on=fitted_on or static.source,
+                        rms_before=before if prob.prior[prob.used].any() else float("nan"), rms_after=after,
+                        registered=names, prior_distance=prior_distance, prior_limit=prior_limit)
+    report.warnings = plausibility(report)
+    for w in report.warnings:
+        log.warning("implausible subject fit: %s", w)
+    log.info("subject fitted on %s: stature %.3f m, segment factors %s; static marker RMS %.1f mm after placing %d markers",
+             report.fitted_on, report.stature, {k: round(v, 3) for k, v in seg.items()}, 1e3 * after, len(names))
+    return registered, report
+
+
+def _start(generic: Model, prob: _Problem) -> np.ndarray:
+    """Posture step from the zero pose toward the static markers: each marker stands in for its
+    prior position, or for the middle of its segment's axis; the root is turned about the vertical
+    and shifted onto them (as the reconstruction's start does), and where markers lack a prior the
+    joints are then fitted to the stand-ins by least squares."""
+    axes = generic.segment_axes()
+    proxy = generic.marker_offset.copy()
+    for i in range(generic.nmarkers):
+        if not prob.prior[i]:
+            proxy[i] = axes[prob.seg_of[i]].mean(0)
+    m = replace(generic, marker_offset=proxy)
+    dyn = Dynamics(m, trials=1, dtype="float64", device="cpu")
+    w = np.all(np.isfinite(prob.X), axis=1).astype(float)[None]
+    q = rigid_yaw_start(dyn, prob.X[None], w)
+    if not prob.prior[prob.used].all():  # turn the limbs toward their markers (arms raised in a T-pose)
+        q, _ = least_squares_posture(dyn, prob.X[None], w, q, prior=1e-2)
+    return generic.difference(q[0], prob.q_base)
+
+
+def plausibility(fit: SubjectFit) -> list[str]:
+    """Messages for a fitted stature, segment factor, left/right asymmetry or marker placement
+    outside the plausible ranges (each names the segment or marker)."""
+    out = []
+    lo, hi = PLAUSIBLE_STATURE
+    if not lo <= fit.stature <= hi:
+        out.append(f"stature {fit.stature:.3f} m is outside {lo}-{hi} m: check the file's units and the marker set's segments")
+    flo, fhi = PLAUSIBLE_FACTOR
+    for seg, f in fit.segment_scale.items():
+        if not flo <= f <= fhi:
+            out.append(f"segment {seg} is scaled x{f:.2f} (outside {flo}-{fhi}): check the segment of its markers")
+    for seg, f in fit.segment_scale.items():
+        if seg.endswith("_l") and seg[:-2] + "_r" in fit.segment_scale:
+            g = fit.segment_scale[seg[:-2] + "_r"]
+            if abs(f - g) / max(min(f, g), 1e-9) > PLAUSIBLE_ASYMMETRY:
+                out.append(f"segment {seg[:-2]}: left x{f:.2f} and right x{g:.2f} differ by more than "
+                           f"{100 * PLAUSIBLE_ASYMMETRY:.0f} %: check left and right labels")
+    for m, d in fit.prior_distance.items():
+        if d > fit.prior_limit.get(m, PLAUSIBLE_PRIOR_DISTANCE):
+            out.append(f"marker {m} sits {1e3 * d:.0f} mm from its offset in the marker set: check its label and segment")
+    return out
+
+
+def fitted_markerset(model: Model, name: str) -> MarkerSet:
+    """The registered markers of a fitted model as a marker set at its stature (segment factors
+    divided out), ready to be written with ``MarkerSet.to_yaml`` and reused as priors."""
+    segs = _segment_names_of(model)
+    offs = np.array([o / _factor(model, model.segment_names.index(s)) for o, s in zip(model.marker_offset, segs)])
+    return MarkerSet(name, model.stature, list(model.marker_names), segs, offs.reshape(-1, 3))

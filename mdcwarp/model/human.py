@@ -31,19 +31,40 @@ SEGMENT_GROUPS = ("pelvis", "torso", "head", "clavicle", "upper_arm", "forearm",
 """Keys accepted by ``segment_scale``; ``upper_arm`` scales both sides, ``upper_arm_r`` one side; the
 clavicles follow ``torso`` unless given."""
 
+AXIS_CHILD = {"pelvis": "torso", "torso": "head", "clavicle": "upper_arm", "upper_arm": "forearm", "forearm": "hand",
+              "thigh": "shank", "shank": "foot"}
+"""The segment whose joint ends each segment's long axis (``Model.segment_axes``)."""
+
 PAPER_MARKERS = ("RSHO", "LWRA", "LELB", "RWRA")
 """The four markers controlled in Demircan et al.: level 1 {RSHO, LWRA}, level 2 {LELB, RWRA}."""
 
 
 @dataclass
 class MarkerSet:
-    """Marker placements: label -> (segment name, offset [m] in the segment frame at the reference stature)."""
+    """Marker placements: label -> (segment name, offset [m] in the segment frame at the reference
+    stature). An offset may be unknown (NaN row): such a marker is placed by fitting the subject
+    to a static trial (:func:`mdcwarp.fit.fit_subject`)."""
 
     name: str
     reference_stature: float
     labels: list[str]
     segments: list[str]
-    offsets: np.ndarray  # (M, 3) [m]
+    offsets: np.ndarray  # (M, 3) [m]; NaN where only the segment is known
+    offset_sd: np.ndarray | None = None  # (M,) [m] how far each offset may be off (NaN: the fit's default)
+
+    def to_yaml(self, header: str = "") -> str:
+        """The set as a marker-set YAML document (``load_markerset`` reads it back)."""
+        lines = [f"# {ln}" if ln else "#" for ln in header.splitlines()]
+        lines += [f"name: {self.name}", f"reference_stature: {self.reference_stature:.4f}", "markers:"]
+        sds = self.offset_sd if self.offset_sd is not None else np.full(len(self.labels), np.nan)
+        for lb, seg, off, sd in zip(self.labels, self.segments, self.offsets, sds):
+            key = yaml.safe_dump(str(lb), default_style=None).strip().removesuffix("...").strip()
+            extra = f", offset_sd: {sd:.3f}" if np.isfinite(sd) else ""
+            if np.all(np.isfinite(off)):
+                lines.append(f"  {key}: {{segment: {seg}, offset: [{off[0]:.4f}, {off[1]:.4f}, {off[2]:.4f}]{extra}}}")
+            else:
+                lines.append(f"  {key}: {{segment: {seg}}}")
+        return "\n".join(lines) + "\n"
 
 
 def load_markerset(name_or_path: str = "cmu41") -> MarkerSet:
@@ -55,14 +76,35 @@ def load_markerset(name_or_path: str = "cmu41") -> MarkerSet:
         try:
             text = resources.files("mdcwarp.model").joinpath(f"markersets/{name_or_path}.yaml").read_text()
         except FileNotFoundError:
-            raise ValueError(f"unknown marker set {name_or_path!r}: bundled sets are cmu41, delaware; or pass a .yaml path") from None
+            bundled = sorted(p.name[:-5] for p in resources.files("mdcwarp.model").joinpath("markersets").iterdir()
+                             if p.name.endswith(".yaml"))
+            raise ValueError(f"unknown marker set {name_or_path!r}: bundled sets are {', '.join(bundled)}; or pass the path "
+                             "of a .yaml file") from None
         doc = yaml.safe_load(text)
-    labels, segs, offs = [], [], []
+    labels, segs, offs, sds = [], [], [], []
+    where = name_or_path
+    if not isinstance(doc, dict) or not isinstance(doc.get("markers"), dict):
+        raise ValueError(f"marker set {where}: needs a 'markers:' mapping of label -> {{segment: NAME, offset: [x, y, z]}}")
     for label, spec in doc["markers"].items():
+        if isinstance(spec, str):  # "LABEL: segment" shorthand
+            spec = {"segment": spec}
+        if not isinstance(spec, dict) or "segment" not in spec:
+            raise ValueError(f"marker set {where}: marker {label!r} needs a segment ({{segment: NAME}}; offset optional)")
         labels.append(str(label))
-        segs.append(spec["segment"])
-        offs.append([float(v) for v in spec["offset"]])
-    return MarkerSet(doc.get("name", name_or_path), float(doc.get("reference_stature", 1.741)), labels, segs, np.asarray(offs, float))
+        segs.append(str(spec["segment"]))
+        off = spec.get("offset")
+        if off is None:
+            offs.append([np.nan] * 3)
+        elif len(off) != 3:
+            raise ValueError(f"marker set {where}: marker {label!r} offset must be [x, y, z] in metres, got {off!r}")
+        else:
+            offs.append([float(v) for v in off])
+        sd = spec.get("offset_sd")
+        if sd is not None and not (np.isfinite(float(sd)) and float(sd) > 0):
+            raise ValueError(f"marker set {where}: marker {label!r} offset_sd must be a positive length in metres, got {sd!r}")
+        sds.append(np.nan if sd is None else float(sd))
+    return MarkerSet(str(doc.get("name", name_or_path)), float(doc.get("reference_stature", 1.741)), labels, segs,
+                     np.asarray(offs, float).reshape(-1, 3), np.asarray(sds, float))
 
 
 @dataclass
@@ -92,7 +134,9 @@ class Model:
         segment_names: (nseg,) names; segment_link: (nseg,) int, link that carries the segment frame.
         segment_length: (nseg,) [m] characteristic length (de Leva endpoints).
         marker_names: (M,) labels; marker_link: (M,) int (-1: on the fixed base);
-        marker_offset: (M, 3) [m] in the link frame (world frame for the fixed base).
+        marker_offset: (M, 3) [m] in the link frame (world frame for the fixed base); NaN rows for
+            markers the marker set places by segment only (until the subject fit places them).
+        marker_offset_sd: (M,) [m] how far the marker set's offset may be off (NaN: the fit's default).
         root: 'fixed' or 'floating'; stature [m]; body_mass [kg]; sex; segment_scale (dict).
     """
 
@@ -132,6 +176,7 @@ class Model:
     sex: str
     segment_scale: dict = field(default_factory=dict)
     root_height: float = 0.0  # [m] height of the pelvis origin (mid hip joint centres) at q = 0
+    marker_offset_sd: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n(self) -> int:
@@ -183,6 +228,30 @@ class Model:
     def difference(self, q1, q0) -> np.ndarray:
         """(..., n) velocity taking q0 to q1 in unit time."""
         return joints.difference(self, q1, q0)
+
+    def segment_axes(self) -> np.ndarray:
+        """(nseg, 2, 3) [m] each segment's long axis in its frame: from the proximal joint centre to
+        the distal one (the next joint of the chain, or de Leva's end point: vertex, fingertip;
+        the foot's runs from heel to toe tip on the sole's level). Markers sit around it."""
+        out = np.zeros((len(self.segment_names), 2, 3))
+        first_dof = {int(s): int(np.flatnonzero(self.dof_segment == s)[0]) for s in np.unique(self.dof_segment)}
+        for si, name in enumerate(self.segment_names):
+            group = name[:-2] if name.endswith(("_l", "_r")) else name
+            child = AXIS_CHILD.get(group)
+            L = float(self.segment_length[si])
+            if child is not None:
+                cname = child + name[len(group):]
+                ci = self.segment_names.index(cname)
+                out[si, 1] = self.dof_pos[first_dof[ci]]
+            elif group == "head":
+                out[si, 1] = (0.0, 0.0, L)
+            elif group == "foot":
+                side = name[len(group):]
+                h = self.root_height - sum(self.segment_length[self.segment_names.index(g + side)] for g in ("thigh", "shank"))
+                out[si] = ((-0.25 * L, 0.0, -h), (0.75 * L, 0.0, -h))
+            else:  # the hand hangs from the wrist
+                out[si, 1] = (0.0, 0.0, -L)
+        return out
 
     def with_markers(self, markerset: MarkerSet) -> Model:
         """A copy carrying ``markerset`` (placed and scaled for this model)."""
@@ -382,4 +451,6 @@ def _place_markers(model: Model, ms: MarkerSet) -> Model:
     if len(set(ms.labels)) != len(ms.labels):
         dup = sorted({x for x in ms.labels if ms.labels.count(x) > 1})
         raise ValueError(f"marker set {ms.name!r} repeats labels {dup}")
-    return replace(model, marker_names=list(ms.labels), marker_link=np.array(links, np.int32), marker_offset=np.array(offs).reshape(-1, 3))
+    sd = ms.offset_sd if ms.offset_sd is not None else np.full(len(ms.labels), np.nan)
+    return replace(model, marker_names=list(ms.labels), marker_link=np.array(links, np.int32),
+                   marker_offset=np.array(offs).reshape(-1, 3), marker_offset_sd=np.asarray(sd, float).copy())

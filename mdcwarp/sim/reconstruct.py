@@ -24,7 +24,7 @@ import warp as wp
 
 from .._warp import init, np_dtype, resolve_device, scalar_type
 from ..control.tasks import ControllerSettings, TaskSpec, acceleration_bounds, pack_tasks
-from ..data.markerdata import MarkerData
+from ..data.markerdata import MarkerData, warn_unseen
 from ..data.trajectory import goal_cutoffs, log_cutoffs
 from ..dynamics import kernels as DK
 from ..dynamics.batch import alloc, alloc_work, check_same_topology, upload_models
@@ -100,6 +100,12 @@ class Reconstruction:
                 tr.tasks.validate(both, where=f"data item {tr.data} ({d.source or 'marker data'})" + ("" if set(d.labels) <= set(m0.marker_names) else " or the model"))
             except ValueError as e:
                 raise ValueError(f"trial {i}: {e}") from None
+        unplaced = [m for m, o in zip(m0.marker_names, m0.marker_offset) if not np.all(np.isfinite(o))]
+        if unplaced:
+            raise ValueError(f"marker(s) {unplaced} have no offset on the model: fit the subject to a static trial first "
+                             "(mdcwarp.fit.fit_subject, or data.scale=true in the job)")
+        for k, d in enumerate(self.data):
+            warn_unseen(d, sorted({m for tr in self.trials if tr.data == k for lev in tr.tasks.levels for m in lev}))
 
     # ------------------------------------------------------------------ device arrays
     def _build(self):
@@ -113,6 +119,9 @@ class Reconstruction:
         rate = self.data[0].rate
         self.spf = max(1, int(round(1.0 / (rate * self.sim.dt))))
         self.dt = 1.0 / (rate * self.spf)
+        if abs(self.dt - self.sim.dt) > 1e-9 * self.sim.dt:
+            log.info("control step %.4g ms instead of solver.dt=%.4g ms: a whole number of steps (%d) must fill one "
+                     "capture frame (%g Hz)", 1e3 * self.dt, 1e3 * self.sim.dt, self.spf, rate)
         self.settle_steps = int(round(self.sim.settle / self.dt))
         self.nframes = F = max(d.nframes for d in self.data)
         self.mdl = upload_models(DK.get(self.scalar), self.models, dev, self.sim.gravity)

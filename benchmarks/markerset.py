@@ -1,0 +1,177 @@
+"""Marker sets from labels and segments: the subject fit against known truths and on the shipped
+recordings, one JSON line per case.
+
+    python benchmarks/markerset.py [--only NAME,...]
+
+Cases:
+- ``synthetic_<set>_<priors|segments_only>``: a static T-pose of a subject 1.86 m tall with longer
+  thighs, a shorter torso and a longer left upper arm, 1 mm noise; the fit's stature and its
+  registered offsets against the truth [mm].
+- ``hamner_offsets``: the bundled Delaware set and the same set stripped of its offsets, both fitted
+  to subject02_static.trc; the distribution of the distance between their registered offsets [mm].
+- ``hamner_running_<bundled|segments_only>``: the whole running trial, all 40 markers at one level,
+  defaults, with the offsets from the static trial alone and re-registered on the motion's first
+  second: RMS error of the controlled markers after 0.5 s [mm].
+- ``gait_c3d_segments_only``: BMClab's Gait.c3d through ``bmc_gait`` (labels and segments only),
+  ``markers=all``: RMS [mm] and the fitted stature.
+Real-data cases read ../shared/data and are skipped where it is absent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+SHARED = Path(os.environ.get("MDCWARP_SHARED_DATA", ROOT.parent / "shared" / "data"))
+
+
+def _commit():
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    except OSError:
+        return ""
+
+
+def _strip(ms):
+    from mdcwarp.model.human import MarkerSet
+
+    return MarkerSet(ms.name + "_segments_only", ms.reference_stature, list(ms.labels), list(ms.segments),
+                     np.full_like(ms.offsets, np.nan))
+
+
+def _dist(d):
+    d = np.asarray(d)
+    return {"median": round(float(np.median(d)), 1), "p90": round(float(np.percentile(d, 90)), 1),
+            "max": round(float(d.max()), 1)}
+
+
+def synthetic(setname: str, priors: bool) -> dict:
+    from mdcwarp.data import MarkerData
+    from mdcwarp.dynamics import Dynamics
+    from mdcwarp.fit import fit_subject
+    from mdcwarp.model import build_human, load_markerset
+
+    ms = load_markerset(setname)
+    truth = build_human(stature=1.86, mass=80.0, segment_scale={"thigh": 1.04, "torso": 0.95, "upper_arm_l": 1.03},
+                        markerset=ms)
+    c = np.zeros(len(truth.coord_names))
+    for name, deg in {"shoulder_abduction_r": 80, "shoulder_abduction_l": 75, "elbow_flexion_r": 20,
+                      "knee_flexion_l": 5, "pelvis_yaw": 30}.items():
+        c[truth.coord_names.index(name)] = np.deg2rad(deg)
+    q = truth.q_from_coordinates(c)
+    q[:3] += [0.5, -0.2, 0.0]
+    x = Dynamics(truth, trials=1, dtype="float64", device="cpu").marker_positions(q[None])[0]
+    xyz = x[None] + np.random.default_rng(0).normal(0.0, 1e-3, (30,) + x.shape)
+    static = MarkerData(list(truth.marker_names), 60.0, xyz, "synthetic static")
+    t0 = time.perf_counter()
+    model, fit = fit_subject(build_human(markerset=ms if priors else _strip(ms)), static, mass=80.0)
+    err = 1e3 * np.linalg.norm(model.marker_offset - truth.marker_offset, axis=1)
+    return {"stature_m": round(fit.stature, 4), "stature_true_m": 1.86, "offset_error_mm": _dist(err),
+            "thigh_r": fit.segment_scale["thigh_r"], "torso": fit.segment_scale["torso"],
+            "fit_s": round(time.perf_counter() - t0, 2)}
+
+
+def hamner_offsets() -> dict:
+    from mdcwarp.data import read_markers
+    from mdcwarp.fit import fit_subject
+    from mdcwarp.model import build_human, load_markerset
+
+    static = read_markers(str(SHARED / "opensim" / "Hamner" / "subject02_static.trc"))
+    ms = load_markerset("delaware")
+    mb, fb = fit_subject(build_human(markerset=ms), static)
+    mf, ff = fit_subject(build_human(markerset=_strip(ms)), static)
+    d = [1e3 * np.linalg.norm(mb.marker_offset[mb.marker_names.index(m)] - mf.marker_offset[mf.marker_names.index(m)])
+         for m in fb.registered]
+    return {"offset_distance_mm": _dist(d), "stature_bundled_m": round(fb.stature, 3),
+            "stature_segments_only_m": round(ff.stature, 3)}
+
+
+def _job(overrides):
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from mdcwarp.experiment import register_configs
+    from mdcwarp.experiment.track import build_job
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
+        cfg = OmegaConf.to_container(compose("track", overrides=["device=cpu", "plots=false"] + overrides), resolve=True)
+    record = {}
+    models, data, trials = build_job(cfg, record)
+    return cfg, models, data, trials, record
+
+
+def _rms(res):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        e = res.marker_error[:, res.time >= 0.5][:, :, res.controlled[0] > 0]
+        return [round(float(v), 2) for v in 1e3 * np.sqrt(np.nanmean(e ** 2, axis=(1, 2)))]
+
+
+def hamner_running(segments_only: bool, tmp: Path) -> dict:
+    from mdcwarp.experiment.track import make_solver
+    from mdcwarp.fit import register_markers
+    from mdcwarp.model import load_markerset
+    from mdcwarp.sim.settings import Trial
+
+    path = "delaware"
+    if segments_only:
+        path = str(tmp / "delaware_segments_only.yaml")
+        Path(path).write_text(_strip(load_markerset("delaware")).to_yaml())
+    cfg, models, data, trials, record = _job(["data=hamner_running", f"model.markerset={path}", "markers=delaware_flat"])
+    first = data[0].select(data[0].labels, frames=slice(0, int(data[0].rate)))
+    moved, _, _ = register_markers(models[0], first)
+    res = make_solver(cfg, [models[0], moved], data, [trials[0], Trial(trials[0].tasks, model=1)]).run(progress=False)
+    static, motion = _rms(res)
+    return {"rms_static_registration_mm": static, "rms_motion_registration_mm": motion, "status": res.status,
+            "stature_m": round(record["stature_m"], 3)}
+
+
+def gait_c3d() -> dict:
+    from mdcwarp.experiment.track import make_solver
+
+    cfg, models, data, trials, record = _job(["data=c3d", f"data.path={SHARED / 'bmc' / 'Gait.c3d'}",
+                                             "model.markerset=bmc_gait", "markers=all"])
+    res = make_solver(cfg, models, data, trials).run(progress=False)
+    return {"rms_mm": _rms(res)[0], "status": res.status, "frames": data[0].nframes, "stature_m": round(record["stature_m"], 3),
+            "fitted_on": record["offsets_fitted_on"], "warnings": record["warnings"]}
+
+
+def main():
+    import tempfile
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--only", default="", help="comma-separated case names")
+    args = ap.parse_args()
+    tmp = Path(tempfile.mkdtemp())
+    cases = {f"synthetic_{s}_{'priors' if p else 'segments_only'}": (lambda s=s, p=p: synthetic(s, p))
+             for s in ("cmu41", "delaware") for p in (True, False)}
+    real = {"hamner_offsets": hamner_offsets,
+            "hamner_running_bundled": lambda: hamner_running(False, tmp),
+            "hamner_running_segments_only": lambda: hamner_running(True, tmp),
+            "gait_c3d_segments_only": gait_c3d}
+    cases.update(real)
+    only = [x for x in args.only.split(",") if x]
+    for name, fn in cases.items():
+        if only and name not in only:
+            continue
+        if name in real and not SHARED.is_dir():
+            print(json.dumps({"case": name, "skipped": f"{SHARED} is absent"}))
+            continue
+        t0 = time.perf_counter()
+        row = {"case": name, **fn(), "wall_s": round(time.perf_counter() - t0, 1), "commit": _commit(), "device": "cpu"}
+        print(json.dumps(row), flush=True)
+
+
+if __name__ == "__main__":
+    main()

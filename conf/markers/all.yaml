@@ -1,0 +1,3 @@
+# Every marker of the marker set that the data contain, at one priority level ("*" expands to them).
+levels:
+  - ["*"]

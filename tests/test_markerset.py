@@ -1,0 +1,189 @@
+"""Marker sets from labels and segments: the subject fit against a known truth, label independence,
+plausibility warnings, the marker-set job, and the fitted and bundled sets on Hamner's running trial."""
+
+import warnings
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from conftest import ROOT
+from mdcwarp.data import MarkerData
+from mdcwarp.dynamics import Dynamics
+from mdcwarp.fit import SubjectFit, fit_subject, plausibility
+from mdcwarp.model import build_human, load_markerset
+from mdcwarp.model.human import MarkerSet
+from mdcwarp.sim.settings import Trial
+
+TRUTH_SCALE = {"thigh": 1.04, "torso": 0.95, "upper_arm_l": 1.03}
+
+
+def _static(stature=1.86, markerset="cmu41", seed=0):
+    """A synthetic static trial: a subject of known stature, segment factors and marker offsets in a
+    T-like pose, 30 frames with 1 mm noise. Returns (truth model, MarkerData)."""
+    truth = build_human(stature=stature, mass=80.0, segment_scale=TRUTH_SCALE, markerset=markerset)
+    c = np.zeros(len(truth.coord_names))
+    for name, deg in {"shoulder_abduction_r": 80, "shoulder_abduction_l": 75, "elbow_flexion_r": 20,
+                      "knee_flexion_l": 5, "pelvis_yaw": 30}.items():
+        c[truth.coord_names.index(name)] = np.deg2rad(deg)
+    q = truth.q_from_coordinates(c)
+    q[:3] += [0.5, -0.2, 0.0]
+    x = Dynamics(truth, trials=1, dtype="float64", device="cpu").marker_positions(q[None])[0]
+    xyz = x[None] + np.random.default_rng(seed).normal(0.0, 1e-3, (30,) + x.shape)
+    return truth, MarkerData(list(truth.marker_names), 60.0, xyz, "synthetic static")
+
+
+def _without_offsets(ms: MarkerSet, keep=()) -> MarkerSet:
+    offs = np.where(np.isin(ms.labels, list(keep))[:, None], ms.offsets, np.nan)
+    return MarkerSet(ms.name, ms.reference_stature, list(ms.labels), list(ms.segments), offs)
+
+
+def test_fit_with_prior_offsets_recovers_a_known_subject():
+    """Priors from the generic set (offsets at de Leva's proportions), data from a subject 1.86 m
+    tall with longer thighs and a shorter torso: the fit finds the stature within 0.5 %, the
+    segment factors within 2 %, and registers every offset onto the truth within 5 mm."""
+    truth, static = _static()
+    model, fit = fit_subject(build_human(markerset="cmu41"), static, mass=80.0)
+    assert abs(fit.stature - 1.86) < 0.005 * 1.86, fit.stature
+    assert abs(fit.segment_scale["thigh_r"] - 1.04) < 0.02 and abs(fit.segment_scale["torso"] - 0.95) < 0.02
+    err = np.linalg.norm(model.marker_offset - truth.marker_offset, axis=1)
+    assert np.median(err) < 0.004 and err.max() < 0.010, 1e3 * err
+    assert fit.rms_after < 0.002 and fit.warnings == []
+
+
+def test_nothing_keys_on_label_names():
+    """Every label renamed, in the marker set and the data alike: the same fit, to the last bit.
+    Half the markers have no offset, so both kinds of prior are exercised."""
+    ms = load_markerset("cmu41")
+    ms = _without_offsets(ms, keep=ms.labels[::2])
+    _, static = _static()
+    model_a, fit_a = fit_subject(build_human(markerset=ms), static, mass=80.0)
+    rename = {lb: f"M{i:02d}" for i, lb in enumerate(ms.labels)}
+    renamed = MarkerSet("renamed", ms.reference_stature, [rename[lb] for lb in ms.labels], ms.segments, ms.offsets)
+    static_b = MarkerData([rename[lb] for lb in static.labels], static.rate, static.xyz, static.source)
+    model_b, fit_b = fit_subject(build_human(markerset=renamed), static_b, mass=80.0)
+    np.testing.assert_array_equal(model_a.marker_offset, model_b.marker_offset)
+    assert fit_a.segment_scale == fit_b.segment_scale and fit_a.stature == fit_b.stature
+
+
+def test_plausibility_names_the_segment_or_marker():
+    fit = SubjectFit(stature=2.3, segment_scale={"hand_r": 1.9, "thigh_l": 1.0, "thigh_r": 1.2, "torso": 1.0},
+                     fitted_on="x", prior_distance={"RASI": 0.09, "LASI": 0.01})
+    msgs = plausibility(fit)
+    assert any("stature 2.300 m" in m for m in msgs)
+    assert any("segment hand_r is scaled x1.90" in m for m in msgs)
+    assert any("segment thigh: left x1.00 and right x1.20" in m for m in msgs)
+    assert any("marker RASI sits 90 mm" in m for m in msgs) and not any("LASI" in m for m in msgs)
+    assert plausibility(SubjectFit(1.75, {"thigh_l": 1.02, "thigh_r": 1.0}, "x")) == []
+
+
+def test_implausible_subject_is_reported(caplog):
+    """Data in the wrong units for their size (a 1.86 m subject read x1.25): the fit's stature
+    leaves the plausible range and the log says so, naming the stature."""
+    _, static = _static()
+    big = MarkerData(static.labels, static.rate, static.xyz * 1.25, static.source)
+    with caplog.at_level("WARNING", logger="mdcwarp"):
+        _, fit = fit_subject(build_human(markerset="cmu41"), big, mass=80.0)
+    assert fit.stature > 2.1 and any("stature" in w for w in fit.warnings)
+    assert "implausible subject fit: stature" in caplog.text
+
+
+def _compose(name, overrides):
+    from mdcwarp.experiment import register_configs
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
+        return OmegaConf.to_container(compose(name, overrides=overrides), resolve=True)
+
+
+def _write_trc(path, data: MarkerData):
+    """The data as an OpenSim TRC (mm, y up), tab separated."""
+    R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # z up -> y up
+    xyz = 1e3 * data.xyz @ R.T
+    lines = ["PathFileType\t4\t(X/Y/Z)\tstatic.trc",
+             "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
+             f"{data.rate}\t{data.rate}\t{data.nframes}\t{len(data.labels)}\tmm\t{data.rate}\t1\t{data.nframes}",
+             "Frame#\tTime\t" + "\t\t\t".join(data.labels),
+             "\t\t" + "\t".join(f"X{i + 1}\tY{i + 1}\tZ{i + 1}" for i in range(len(data.labels))), ""]
+    for f in range(data.nframes):
+        lines.append("\t".join([str(f + 1), f"{f / data.rate:.5f}"] + [f"{v:.4f}" for v in xyz[f].ravel()]))
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_markerset_job_writes_a_set_that_reloads(tmp_path):
+    """experiments/markerset.py's job on a TRC static trial with a set of labels and segments only:
+    the written YAML loads as a marker set whose offsets put every marker where the static trial
+    has it (within 3 mm once the subject is scaled as fitted)."""
+    from mdcwarp.experiment.markerset import run_markerset
+
+    truth, static = _static()
+    ms = _without_offsets(load_markerset("cmu41"))
+    (tmp_path / "mine.yaml").write_text(ms.to_yaml("labels and segments only"))
+    _write_trc(tmp_path / "static.trc", static)
+    cfg = _compose("markerset", ["data=trc", f"data.path={tmp_path / 'static.trc'}",
+                                 f"model.markerset={tmp_path / 'mine.yaml'}", "model.mass=80"])
+    out = run_markerset(cfg, str(tmp_path / "out"))
+    assert out.endswith("mine_fitted.yaml") and not list((tmp_path / "out").glob("*.partial"))
+    fitted = load_markerset(out)
+    assert fitted.labels == ms.labels and np.isfinite(fitted.offsets).all()
+    text = open(out).read()
+    assert "static marker RMS" in text and str(tmp_path / "static.trc") in text
+    # the fitted set reused as priors: the fit on the same trial changes no offset by more than 3 mm
+    model, fit = fit_subject(build_human(markerset=out), static, mass=80.0)
+    assert max(fit.prior_distance.values()) < 0.003, fit.prior_distance
+
+
+def _hamner_models(markerset, register):
+    from mdcwarp.experiment.track import build_job
+
+    record = {}
+    cfg = _compose("track", ["device=cpu", "plots=false", "data=hamner_running", f"model.markerset={markerset}",
+                             "markers=delaware_flat", f"data.register={register}", "data.last_frame=180"])
+    models, data, trials = build_job(cfg, record)
+    return cfg, models[0], data, trials, record
+
+
+def test_hamner_from_labels_and_segments_alone(shared_data, tmp_path):
+    """The bundled Delaware set stripped of its offsets and fitted from subject02_static.trc: on the
+    first 3 s of the running trial, motion-registered, the marker RMS is within 2 mm of the bundled
+    set's under the same registration (measured 7.8 against 6.5 mm). Static-only registration of
+    the bundled set: measured 15.6 mm, short of the 15 mm goal (the acromion markers, registered
+    with the arms raised, carry most of it); the bound catches a regression. The summary record
+    says which data the offsets were fitted on."""
+    from mdcwarp.experiment.track import make_solver
+    from mdcwarp.fit.scaling import register_markers
+
+    ms = load_markerset("delaware")
+    stripped = tmp_path / "stripped.yaml"
+    stripped.write_text(_without_offsets(ms).to_yaml())
+    rms = {}
+    for label, path in (("bundled", "delaware"), ("stripped", str(stripped))):
+        cfg, model, data, trials, record = _hamner_models(path, "static")
+        assert record["registration"] == "static" and "subject02_static.trc" in record["offsets_fitted_on"]
+        first = data[0].select(data[0].labels, frames=slice(0, int(data[0].rate)))
+        moved, _, _ = register_markers(model, first)
+        res = make_solver(cfg, [model, moved], data, [trials[0], Trial(trials[0].tasks, model=1)]).run(progress=False)
+        assert res.status == ["ok", "ok"]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            e = res.marker_error[:, res.time >= 0.5][:, :, res.controlled[0] > 0]
+            rms[label] = 1e3 * np.sqrt(np.nanmean(e ** 2, axis=(1, 2)))  # (static, motion) [mm]
+    assert rms["bundled"][0] < 16.5, rms
+    assert abs(rms["stripped"][1] - rms["bundled"][1]) < 2.0, rms
+
+
+def test_motion_registration_is_opt_in_and_recorded(tmp_path):
+    """With a static trial, registration on the motion happens only when asked, and the record
+    (summary.json ``subject``, results attributes ``subject_*``) says which data the offsets saw."""
+    from mdcwarp.experiment.config import DataConf
+    from mdcwarp.experiment.track import fit_subject_from_config
+
+    truth, static = _static()
+    _write_trc(tmp_path / "static.trc", static)
+    for register, expect in (("auto", "static"), ("static", "static"), ("motion", "motion")):
+        dc = DataConf(kind="trc", path="motion.trc", static=str(tmp_path / "static.trc"), scale=False, register=register)
+        _, record = fit_subject_from_config(dc, truth, static, 80.0)
+        assert record["registration"] == expect
+        assert ("re-registered on the motion" in record["offsets_fitted_on"]) == (expect == "motion")
+        assert "static.trc" in record["offsets_fitted_on"]
