@@ -4,7 +4,6 @@ plausibility warnings, the marker-set job, and the fitted and bundled sets on Ha
 import warnings
 
 import numpy as np
-import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 

@@ -10,17 +10,25 @@ its segment frame then has to look plausible:
   between the markers on one segment, or on two segments joined by a joint, are matched together;
 - a marker without one should sit on the skin around its segment's long axis (``Model.segment_axes``):
   at a common distance from the axis for all markers of the segment (the segment's radius, fitted),
-  and not beyond the joints that end the axis by more than a small margin. The joints that bound the
-  axes are what carry the stature and the segment lengths here.
+  and not beyond the joints that end the axis by more than a small margin; the farthest marker of a
+  long bone marks its distal joint (every protocol puts a landmark there). These joints are what
+  carry the stature and the segment lengths without priors.
 
 The length factors are pulled toward de Leva's proportions (factor 1) and left and right toward
-each other, and bounded. Then each marker's offset is registered: set to where the static frames
-put it in the fitted model (``register_markers``), the "marker placer" step.
+each other, and bounded; the posture weakly toward the upright zero pose; a robust loss keeps a
+bad prior or an off-surface marker from dominating. Then each marker's offset is registered: set
+to where the static frames put it in the fitted model (``register_markers``), the "marker placer".
+
+One static pose leaves some things open without priors: how far below the pelvis markers the hip
+centres sit, and the turn of a segment about its own axis when its markers surround it. The
+fitted set then places markers a few centimetres from where offsets taken from an atlas would
+(benchmarks/markerset.py); motion registration, or priors, close most of that gap.
 """
 
 from __future__ import annotations
 
 import logging
+import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -313,15 +321,12 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
         raise ValueError(f"{static.source}: only {len(names)} of the marker set's labels are in the static trial "
                          f"(it has {static.labels}); the marker set must name the file's labels")
     X = np.full((generic.nmarkers, 3), np.nan)
-    with np.errstate(invalid="ignore"):
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            X[generic.marker_index(names)] = np.nanmean(static.xyz[:, static.index(names)], axis=0)
+    with warnings.catch_warnings():  # a marker never seen in the static frames stays NaN: left out
+        warnings.simplefilter("ignore", RuntimeWarning)
+        X[generic.marker_index(names)] = np.nanmean(static.xyz[:, static.index(names)], axis=0)
     prob = _Problem(generic, X, mass)
     start = _start(generic, prob)
-    n, S = prob.n, prob.nseg
+    S = prob.nseg
     x0 = np.concatenate([start, [0.0], np.zeros(S), np.full(len(prob.radius_segments), 0.05)])
     lo = np.concatenate([np.where(prob.lin, prob.q_lo - prob.q_base[generic.dof_qadr], -np.inf),
                          [np.log(STATURE_BOUNDS[0] / generic.stature)], np.full(S, np.log(FACTOR_BOUNDS[0])),
@@ -333,7 +338,6 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
     sol = least_squares(prob.evaluate, x0, jac=prob.jacobian, bounds=(lo, hi), method="trf", max_nfev=200, x_scale="jac",
                         loss=LOSS)
     dq, logk, logf, _ = prob.split(sol.x)
-    log.debug("static posture %s", dict(zip(generic.coord_names, np.rad2deg(generic.coordinates(generic.integrate(prob.q_base, dq))).round(1))))
     seg = {name: round(float(np.exp(v)), 4) for name, v in zip(generic.segment_names, logf)}
     fitted = prob.model(logk, logf)
     # the prior offsets move with their segments; the others wait for registration
