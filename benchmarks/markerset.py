@@ -56,23 +56,13 @@ def _dist(d):
 
 
 def synthetic(setname: str, priors: bool) -> dict:
-    from mdcwarp.data import MarkerData
-    from mdcwarp.dynamics import Dynamics
-    from mdcwarp.fit import fit_subject
+    from mdcwarp.fit import fit_subject, static_trial
     from mdcwarp.model import build_human, load_markerset
 
     ms = load_markerset(setname)
     truth = build_human(stature=1.86, mass=80.0, segment_scale={"thigh": 1.04, "torso": 0.95, "upper_arm_l": 1.03},
                         markerset=ms)
-    c = np.zeros(len(truth.coord_names))
-    for name, deg in {"shoulder_abduction_r": 80, "shoulder_abduction_l": 75, "elbow_flexion_r": 20,
-                      "knee_flexion_l": 5, "pelvis_yaw": 30}.items():
-        c[truth.coord_names.index(name)] = np.deg2rad(deg)
-    q = truth.q_from_coordinates(c)
-    q[:3] += [0.5, -0.2, 0.0]
-    x = Dynamics(truth, trials=1, dtype="float64", device="cpu").marker_positions(q[None])[0]
-    xyz = x[None] + np.random.default_rng(0).normal(0.0, 1e-3, (30,) + x.shape)
-    static = MarkerData(list(truth.marker_names), 60.0, xyz, "synthetic static")
+    static = static_trial(truth)
     t0 = time.perf_counter()
     model, fit = fit_subject(build_human(markerset=ms if priors else _strip(ms)), static, mass=80.0)
     err = 1e3 * np.linalg.norm(model.marker_offset - truth.marker_offset, axis=1)

@@ -9,8 +9,7 @@ from omegaconf import OmegaConf
 
 from conftest import ROOT
 from mdcwarp.data import MarkerData
-from mdcwarp.dynamics import Dynamics
-from mdcwarp.fit import SubjectFit, fit_subject, plausibility
+from mdcwarp.fit import SubjectFit, fit_subject, plausibility, static_trial
 from mdcwarp.model import build_human, load_markerset
 from mdcwarp.model.human import MarkerSet
 from mdcwarp.sim.settings import Trial
@@ -19,18 +18,10 @@ TRUTH_SCALE = {"thigh": 1.04, "torso": 0.95, "upper_arm_l": 1.03}
 
 
 def _static(stature=1.86, markerset="cmu41", seed=0):
-    """A synthetic static trial: a subject of known stature, segment factors and marker offsets in a
-    T-like pose, 30 frames with 1 mm noise. Returns (truth model, MarkerData)."""
+    """A synthetic static trial (``static_trial``: T-like pose, 30 frames, 1 mm noise) of a subject
+    of known stature, segment factors and marker offsets. Returns (truth model, MarkerData)."""
     truth = build_human(stature=stature, mass=80.0, segment_scale=TRUTH_SCALE, markerset=markerset)
-    c = np.zeros(len(truth.coord_names))
-    for name, deg in {"shoulder_abduction_r": 80, "shoulder_abduction_l": 75, "elbow_flexion_r": 20,
-                      "knee_flexion_l": 5, "pelvis_yaw": 30}.items():
-        c[truth.coord_names.index(name)] = np.deg2rad(deg)
-    q = truth.q_from_coordinates(c)
-    q[:3] += [0.5, -0.2, 0.0]
-    x = Dynamics(truth, trials=1, dtype="float64", device="cpu").marker_positions(q[None])[0]
-    xyz = x[None] + np.random.default_rng(seed).normal(0.0, 1e-3, (30,) + x.shape)
-    return truth, MarkerData(list(truth.marker_names), 60.0, xyz, "synthetic static")
+    return truth, static_trial(truth, seed=seed)
 
 
 def _without_offsets(ms: MarkerSet, keep=()) -> MarkerSet:
@@ -170,6 +161,22 @@ def test_hamner_from_labels_and_segments_alone(shared_data, tmp_path):
             rms[label] = 1e3 * np.sqrt(np.nanmean(e ** 2, axis=(1, 2)))  # (static, motion) [mm]
     assert rms["bundled"][0] < 16.5, rms
     assert abs(rms["stripped"][1] - rms["bundled"][1]) < 2.0, rms
+
+
+def test_hamner_fit_with_every_label_renamed(shared_data):
+    """The segments-only Delaware set fitted to Hamner's static trial, once as shipped and once with
+    every label renamed in the set and the file alike: the same offsets, to the last bit."""
+    from mdcwarp.data import read_trc
+
+    static = read_trc(str(shared_data / "opensim" / "Hamner" / "subject02_static.trc"))
+    ms = _without_offsets(load_markerset("delaware"))
+    a, fa = fit_subject(build_human(markerset=ms), static)
+    rename = {lb: f"marker{i}" for i, lb in enumerate(static.labels)}
+    renamed = MarkerSet("renamed", ms.reference_stature, [rename[lb] for lb in ms.labels], ms.segments, ms.offsets)
+    b, fb = fit_subject(build_human(markerset=renamed), MarkerData([rename[lb] for lb in static.labels], static.rate,
+                                                                      static.xyz, static.source))
+    np.testing.assert_array_equal(a.marker_offset, b.marker_offset)
+    assert fa.stature == fb.stature
 
 
 def test_motion_registration_is_opt_in_and_recorded(tmp_path):

@@ -24,7 +24,7 @@ from ..data.markerdata import MarkerData
 from ..dynamics import Dynamics
 from ..model.human import Model, build_human
 
-__all__ = ["tai_chi_q", "tai_chi", "ROM_POSES", "range_of_motion_q", "range_of_motion"]
+__all__ = ["tai_chi_q", "tai_chi", "ROM_POSES", "range_of_motion_q", "range_of_motion", "static_trial", "STATIC_POSE"]
 
 # dof: (offset [rad or m], amplitude of sin(phi), amplitude of cos(phi), amplitude of sin(2 phi))
 _PATTERN = {
@@ -203,3 +203,23 @@ def range_of_motion(
     q = range_of_motion_q(model, np.arange(F) / rate, duration)
     src = f"synthetic range of motion ({duration:g} s at {rate:g} Hz, noise {noise_mm:g} mm, {gaps} gaps, seed {seed})"
     return _markers_of(model, q, rate, noise_mm, gaps, gap_length, seed, dict(generator="rom"), src, device)
+
+
+STATIC_POSE = {"shoulder_abduction_r": 80.0, "shoulder_abduction_l": 75.0, "elbow_flexion_r": 20.0, "knee_flexion_l": 5.0,
+               "pelvis_yaw": 30.0}
+"""[deg] a static trial's pose as labs take it: standing, arms raised toward a T, turned in the room."""
+
+
+def static_trial(model: Model, pose: dict | None = None, shift=(0.5, -0.2, 0.0), frames: int = 30, rate: float = 60.0,
+                 noise_mm: float = 1.0, seed: int = 0, device: str = "cpu") -> MarkerData:
+    """A static trial of ``model`` (its markers, known offsets): ``frames`` samples of one pose
+    (anatomical coordinates [deg], default ``STATIC_POSE``), the root shifted by ``shift`` [m],
+    with ``noise_mm`` of noise; ``q_true`` holds the pose."""
+    _check(frames / rate, rate, noise_mm)
+    c = np.zeros(len(model.coord_names))
+    for name, deg in (STATIC_POSE if pose is None else pose).items():
+        c[model.coord_names.index(name)] = np.deg2rad(deg)
+    q = model.q_from_coordinates(c)
+    q[:3] += np.asarray(shift, float)
+    return _markers_of(model, np.tile(q, (int(frames), 1)), rate, noise_mm, 0, 0.0, seed, {"static": True},
+                       "synthetic static trial", device)
