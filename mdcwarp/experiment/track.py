@@ -55,9 +55,8 @@ def data_from_config(dc: DataConf, model: Model) -> MarkerData:
         if dc.path:
             raise ValueError(f"data.path={dc.path} is given but data={dc.kind} generates its motion: add data=c3d or "
                              "data=trc to read the file")
-        unplaced = [m for m, o in zip(model.marker_names, model.marker_offset) if not np.all(np.isfinite(o))]
-        if unplaced:
-            raise ValueError(f"marker(s) {unplaced} have no offset in the marker set: "
+        if model.unplaced_markers:
+            raise ValueError(f"marker(s) {model.unplaced_markers} have no offset in the marker set: "
                              "synthetic motions need placed markers (fit the set first: experiments/markerset.py)")
         gen = model if float(dc.gen_scale) == 1.0 else scaled_copy(model, float(dc.gen_scale))
         kw = dict(duration=float(dc.duration), rate=float(dc.rate), gen_model=gen, noise_mm=float(dc.noise_mm),
@@ -163,8 +162,8 @@ def _trim_unseen(d: MarkerData, names) -> MarkerData:
     first, last = int(np.argmax(seen)), int(d.nframes - 1 - np.argmax(seen[::-1]))
     if first == 0 and last == d.nframes - 1:
         return d
-    log.info("%s: frames %d-%d see no marker of the set and are left out; the reconstruction covers frames %d-%d "
-             "(time 0 = frame %d)", d.source, *((0, first - 1) if first else (last + 1, d.nframes - 1)), first, last, first)
+    log.info("%s: only frames %d-%d of %d see markers of the set; the others are left out (time 0 = frame %d)",
+             d.source, first, last, d.nframes, first)
     out = d.select(d.labels, frames=slice(first, last + 1))
     out.meta["first_frame"] = int(d.meta.get("first_frame", 0)) + first
     return out
@@ -172,7 +171,7 @@ def _trim_unseen(d: MarkerData, names) -> MarkerData:
 
 def _static_trial(dc: DataConf, motion: MarkerData) -> tuple[MarkerData, str]:
     """The frames the subject is fitted on, and their description: the static trial when given (read
-    with the motion's ``data.up``), else the motion's first 10 frames."""
+    with the motion's ``data.up``), else the motion's first 10 frames that see the most markers."""
     if dc.static:
         kw = {"up": dc.up} if dc.up else {}
         static = read_markers(str(dc.static), **kw)
@@ -198,10 +197,9 @@ def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass
         record = {"stature_m": fit.stature, "segment_scale": fit.segment_scale, "static_rms_mm": 1e3 * fit.rms_after,
                   "warnings": fit.warnings}
     else:
-        unplaced = [m for m, o in zip(model.marker_names, model.marker_offset) if not np.all(np.isfinite(o))]
-        if unplaced:
-            raise ValueError(f"marker(s) {unplaced} have no offset in the marker set: keep data.scale=true to fit them "
-                             "from the static trial")
+        if model.unplaced_markers:
+            raise ValueError(f"marker(s) {model.unplaced_markers} have no offset in the marker set: keep data.scale=true "
+                             "to fit them from the static trial")
         model, before, after = register_markers(model, static)
         log.info("markers registered on %s without scaling: fit RMS %.1f mm -> %.1f mm", where, 1e3 * before, 1e3 * after)
         record = {"stature_m": model.stature, "segment_scale": dict(model.segment_scale), "static_rms_mm": 1e3 * after,

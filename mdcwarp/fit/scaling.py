@@ -36,6 +36,7 @@ import numpy as np
 from ..data.markerdata import MarkerData
 from ..dynamics import Dynamics
 from ..model.human import MarkerSet, Model, build_human
+from ..model.segments import segment_factor
 from ..model.skeleton import BALL, FIT_RANGE
 from .initial import least_squares_posture, rigid_yaw_start
 
@@ -295,8 +296,6 @@ def _prior_sd(model: Model) -> np.ndarray:
 
 
 def _factor(model: Model, si: int) -> float:
-    from ..model.segments import segment_factor
-
     return segment_factor(model.segment_scale, model.segment_names[si])
 
 
@@ -354,7 +353,7 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
     fitted = replace(fitted, marker_names=list(generic.marker_names), marker_link=generic.marker_link.copy(), marker_offset=offs,
                      marker_offset_sd=generic.marker_offset_sd.copy())
     registered, before, after = register_markers(fitted, static, names, q0=generic.integrate(prob.q_base, dq))
-    unplaced = [m for m, o in zip(registered.marker_names, registered.marker_offset) if not np.all(np.isfinite(o))]
+    unplaced = registered.unplaced_markers
     if unplaced:
         msg = f"marker(s) {unplaced} have no offset in the marker set and no sample in the static trial: dropped"
         log.warning(msg)

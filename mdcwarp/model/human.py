@@ -193,6 +193,11 @@ class Model:
         return len(self.marker_names)
 
     @property
+    def unplaced_markers(self) -> list[str]:
+        """Markers the marker set places by segment only (no offset yet: the subject fit places them)."""
+        return [m for m, o in zip(self.marker_names, self.marker_offset) if not np.all(np.isfinite(o))]
+
+    @property
     def total_mass(self) -> float:
         return float(self.link_mass.sum())
 

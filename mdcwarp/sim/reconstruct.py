@@ -100,9 +100,8 @@ class Reconstruction:
                 tr.tasks.validate(both, where=f"data item {tr.data} ({d.source or 'marker data'})" + ("" if set(d.labels) <= set(m0.marker_names) else " or the model"))
             except ValueError as e:
                 raise ValueError(f"trial {i}: {e}") from None
-        unplaced = [m for m, o in zip(m0.marker_names, m0.marker_offset) if not np.all(np.isfinite(o))]
-        if unplaced:
-            raise ValueError(f"marker(s) {unplaced} have no offset on the model: fit the subject to a static trial first "
+        if m0.unplaced_markers:
+            raise ValueError(f"marker(s) {m0.unplaced_markers} have no offset on the model: fit the subject to a static trial first "
                              "(mdcwarp.fit.fit_subject, or data.scale=true in the job)")
         for k, d in enumerate(self.data):
             warn_unseen(d, sorted({m for tr in self.trials if tr.data == k for lev in tr.tasks.levels for m in lev}))
