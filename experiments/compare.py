@@ -4,21 +4,27 @@
     python experiments/compare.py data=hamner_running model.markerset=delaware markers=delaware solver.cutoff_hz=8
 """
 
+import os
+
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from mdcwarp.experiment.cli import CommandLine
 from mdcwarp.experiment.config import register_configs
 
 register_configs()
+cli = CommandLine(full_traceback=os.environ.get("HYDRA_FULL_ERROR") == "1")
 
 
 @hydra.main(version_base=None, config_path="../conf", config_name="track")
 def main(cfg: DictConfig):
-    from mdcwarp.experiment.compare import run_compare
+    with cli.job():
+        from mdcwarp.experiment.compare import run_compare
 
-    run_compare(OmegaConf.to_container(cfg, resolve=True), HydraConfig.get().runtime.output_dir, OmegaConf.to_yaml(cfg))
+        run_compare(OmegaConf.to_container(cfg, resolve=True), HydraConfig.get().runtime.output_dir, OmegaConf.to_yaml(cfg))
 
 
 if __name__ == "__main__":
-    main()
+    with cli:
+        main()

@@ -6,21 +6,27 @@
 The written YAML is a marker set like the bundled ones: pass it as model.markerset=FILE.
 """
 
+import os
+
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from mdcwarp.experiment.cli import CommandLine
 from mdcwarp.experiment.config import register_configs
 
 register_configs()
+cli = CommandLine(full_traceback=os.environ.get("HYDRA_FULL_ERROR") == "1")
 
 
 @hydra.main(version_base=None, config_path="../conf", config_name="markerset")
 def main(cfg: DictConfig):
-    from mdcwarp.experiment.markerset import run_markerset
+    with cli.job():
+        from mdcwarp.experiment.markerset import run_markerset
 
-    run_markerset(OmegaConf.to_container(cfg, resolve=True), HydraConfig.get().runtime.output_dir)
+        run_markerset(OmegaConf.to_container(cfg, resolve=True), HydraConfig.get().runtime.output_dir)
 
 
 if __name__ == "__main__":
-    main()
+    with cli:
+        main()

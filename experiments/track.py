@@ -7,25 +7,31 @@
     python experiments/track.py --multirun hydra/launcher=local gains.kp=100,400
 """
 
+import os
+
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from mdcwarp.experiment.cli import CommandLine
 from mdcwarp.experiment.config import register_configs
 
 register_configs()
+cli = CommandLine(full_traceback=os.environ.get("HYDRA_FULL_ERROR") == "1")
 
 
 @hydra.main(version_base=None, config_path="../conf", config_name="track")
 def main(cfg: DictConfig):
-    from mdcwarp.experiment import run_track
+    with cli.job():
+        from mdcwarp.experiment import run_track
 
-    hc = HydraConfig.get()
-    summary = run_track(OmegaConf.to_container(cfg, resolve=True), hc.runtime.output_dir, OmegaConf.to_yaml(cfg),
-                        overrides=list(hc.overrides.task))
+        hc = HydraConfig.get()
+        summary = run_track(OmegaConf.to_container(cfg, resolve=True), hc.runtime.output_dir, OmegaConf.to_yaml(cfg),
+                            overrides=list(hc.overrides.task))
     best = summary.get("best")
     return None if best is None else best["rms_controlled_mm"]
 
 
 if __name__ == "__main__":
-    main()
+    with cli:
+        main()

@@ -8,7 +8,9 @@ changes no result). Everything that changes what runs is an explicit setting.
 
 from __future__ import annotations
 
+import logging
 import os
+import time
 
 import numpy as np
 import warp as wp
@@ -16,6 +18,9 @@ import warp as wp
 __all__ = ["init", "load_module", "resolve_device", "scalar_type", "np_dtype", "trial_major", "per_scalar"]
 
 _initialised = False
+_announced = False
+
+log = logging.getLogger("mdcwarp")
 
 
 def init(quiet: bool = True, cache_dir: str | None = None) -> None:
@@ -31,15 +36,61 @@ def init(quiet: bool = True, cache_dir: str | None = None) -> None:
     cache = cache_dir or os.environ.get("MDCWARP_KERNEL_CACHE")
     if cache:
         wp.config.kernel_cache_dir = cache
-    wp.init()
+    if quiet:
+        _without_missing_driver_warning(wp.init)
+    else:
+        wp.init()
     _initialised = True
+
+
+_MISSING_DRIVER = "Could not find or load the NVIDIA CUDA driver"
+"""What Warp's native library prints on every machine without a GPU (CPU runs are the default there)."""
+
+
+def _without_missing_driver_warning(fn) -> None:
+    """Run ``fn`` with the process's stderr captured at the file-descriptor level (Warp's native
+    library writes with C's fprintf) and pass on everything except the missing-driver line."""
+    import sys
+    import tempfile
+
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):  # no real stderr (captured by a test runner, say)
+        fn()
+        return
+    sys.stderr.flush()
+    saved = os.dup(fd)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), fd)
+        try:
+            fn()
+        finally:
+            os.dup2(saved, fd)
+            os.close(saved)
+            tmp.seek(0)
+            text = tmp.read().decode(errors="replace")
+    kept = [ln for ln in text.splitlines(keepends=True) if _MISSING_DRIVER not in ln]
+    if kept:
+        sys.stderr.write("".join(kept))
 
 
 def load_module(module, device: str) -> None:
     """Compile ``module`` for ``device`` (or load it from the kernel cache), holding a lock file
     per module in the cache: processes that start together (multirun jobs, test workers) then
-    compile a module once, and the others load the cached build instead of compiling it again."""
+    compile a module once, and the others load the cached build instead of compiling it again.
+    The first load of a process says that compiling may take a while; a slow one says how long."""
+    global _announced
     init()
+    if not _announced:
+        log.info("loading the Warp kernels for %s (compiled on the first run only, then cached: up to a minute)", device)
+        _announced = True
+    t0 = time.perf_counter()
+    _load_locked(module, device)
+    if time.perf_counter() - t0 > 2.0:
+        log.info("compiled %s for %s in %.1f s (cached for later runs)", module.name, device, time.perf_counter() - t0)
+
+
+def _load_locked(module, device: str) -> None:
     try:
         import fcntl
     except ImportError:  # no POSIX file locks: each process compiles what it lacks

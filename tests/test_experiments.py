@@ -46,15 +46,33 @@ def test_sweeps_expand_into_one_batch():
     assert len(t) == 4
 
 
-@pytest.mark.parametrize("override,message", [
-    ("gains.kpp=3", "kpp"), ("solver.dt=fast", "dt"), ("model.stature=tall", "stature"), ("devcie=cpu", "devcie"),
+def _gpu_present() -> bool:
+    from conftest import devices
+
+    return len(devices()) > 1
+
+
+@pytest.mark.parametrize("overrides,message", [
+    (["gains.kpp=3"], "kpp"), (["+gains.kpp=3"], "kpp"), (["model.stature=tall"], "stature"), (["devcie=cpu"], "devcie"), (["markers.levels=[[RSHO,NOSE]]"], "NOSE"), (["gains.kv=-3"], "kv"),
+    (["data=c3d", "data.path=/no/such/file.c3d"], "/no/such/file.c3d: no such file"),
+    (["data=c3d", "data.path={not_c3d}"], "not a C3D file"), (["data=nosuch"], "data/nosuch"),
+    (["device=cuda"], "no CUDA device is available"),
 ])
-def test_bad_override_fails_at_startup(tmp_path, override, message):
-    r = subprocess.run([sys.executable, TRACK, override, f"hydra.run.dir={tmp_path}"], capture_output=True, text=True,
-                       timeout=300)
-    assert r.returncode != 0
-    assert message in r.stderr
-    assert not (tmp_path / "results.h5").exists()
+def test_user_error_is_one_line_and_exit_2(tmp_path, overrides, message):
+    """A user error (bad key, value, marker, file, device, group option) prints one line starting
+    with 'error:', no traceback, exits with status 2 and leaves no result behind."""
+    if overrides == ["device=cuda"] and _gpu_present():
+        pytest.skip("a GPU is present: device=cuda is not an error here")
+    fake = tmp_path / "fake.c3d"
+    fake.write_text("this is not a c3d file\n" * 50)
+    args = [o.format(not_c3d=fake) for o in overrides]
+    r = subprocess.run([sys.executable, TRACK, "data.duration=0.3", "plots=false", *args, f"hydra.run.dir={tmp_path}"],
+                       capture_output=True, text=True, timeout=300)
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], lines
+    assert "Traceback" not in r.stderr + r.stdout
+    assert not (tmp_path / "results.h5").exists() and not (tmp_path / "summary.json").exists()
 
 
 @pytest.mark.parametrize("launcher", ["local", "local_submitit"])
@@ -101,6 +119,28 @@ def test_killed_job_leaves_nothing_complete(tmp_path):
     rows, incomplete = gather(str(out))
     assert rows == []
     assert any(f.name.endswith(".partial") for f in incomplete)
+
+
+def test_gather_counts_a_job_only_when_its_summary_exists(tmp_path):
+    """A job folder (Hydra's ``.hydra/``) whose results file is complete but whose summary.json, the
+    job's last file, is missing was killed after the results: gather skips and reports it. Its
+    own table (gathered.h5) is neither a result nor an interrupted job on the next run."""
+    from mdcwarp import Reconstruction, Trial, build_human, tai_chi, write_result
+    from mdcwarp.io.gather import write_table
+
+    result = Reconstruction(build_human(), tai_chi(duration=0.3), [Trial()], device="cpu").run(progress=False)
+    for name, done in (("job0", True), ("job1", False)):
+        d = tmp_path / name
+        (d / ".hydra").mkdir(parents=True)
+        write_result(str(d / "results.h5"), result)
+        if done:
+            (d / "summary.json").write_text("{}")
+    rows, incomplete = gather(str(tmp_path))
+    assert [r["job"] for r in rows] == [str(tmp_path / "job0")]  # a 0.3 s trial: metrics empty, the row is there
+    assert [p.parent.name for p in incomplete] == ["job1"]
+    write_table(rows, str(tmp_path / "gathered"))
+    rows2, incomplete2 = gather(str(tmp_path))
+    assert len(rows2) == len(rows) and [p.parent.name for p in incomplete2] == ["job1"]
 
 
 def test_stick_figure_animation(tmp_path):

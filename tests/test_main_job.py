@@ -5,7 +5,6 @@ import sys
 
 import h5py
 import numpy as np
-import pytest
 from hydra import compose, initialize_config_dir
 
 from conftest import ROOT
@@ -45,10 +44,3 @@ def test_main_job_runs_and_writes_results(tmp_path):
     assert {"pelvis_tilt", "hip_adduction_r", "knee_angle_l", "arm_flex_r", "pro_sup_l"} <= set(cols)
 
 
-@pytest.mark.parametrize("override,match", [("gains.kv=-3", "kv"), ("markers.levels=[[RSHO,NOSE]]", "NOSE")])
-def test_bad_config_value_fails_with_a_clear_message(tmp_path, override, match):
-    r = subprocess.run([sys.executable, TRACK, "device=cpu", "data.duration=0.5", override,
-                        f"hydra.run.dir={tmp_path}"], capture_output=True, text=True, timeout=600)
-    assert r.returncode != 0
-    assert match in r.stderr
-    assert not (tmp_path / "results.h5").exists()

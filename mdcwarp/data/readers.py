@@ -101,7 +101,7 @@ def read_c3d(path: str, up: str | None = None, first_frame: int = 0, last_frame:
     try:
         import ezc3d
     except ImportError as e:  # pragma: no cover - depends on the install
-        raise ImportError("reading C3D needs ezc3d: pip install 'mdcwarp[c3d]' (or pip install ezc3d)") from e
+        raise ImportError("reading C3D needs ezc3d, part of the default install: pip install ezc3d") from e
     if not os.path.isfile(path):
         raise MarkerFileError(f"{path}: no such file")
     with open(path, "rb") as f:

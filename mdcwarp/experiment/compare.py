@@ -122,4 +122,5 @@ def run_compare(cfg, outdir: str, config_yaml: str = "") -> dict:
     with open(os.path.join(outdir, "compare.json"), "w") as f:
         json.dump(strict_json(metrics), f, indent=1, allow_nan=False)
     _plot(metrics, outdir)
+    log.info("wrote compare.json and the comparison figures in %s", outdir)
     return metrics

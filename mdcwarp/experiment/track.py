@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import time
 import warnings
 from dataclasses import asdict, fields, replace
 
@@ -41,8 +42,13 @@ def job_config(cfg) -> TrackConf:
     if isinstance(cfg, TrackConf):
         return cfg
     from omegaconf import OmegaConf
+    from omegaconf.errors import ConfigKeyError
 
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrackConf), cfg))
+    try:
+        return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(TrackConf), cfg))
+    except ConfigKeyError as e:  # a mistyped or invented key, also one appended with '+'
+        known = sorted(f.name for f in fields(e.object_type)) if e.object_type is not None else []
+        raise ValueError(f"unknown configuration key {e.full_key!r}: the keys there are {', '.join(known)}") from None
 
 
 def model_from_config(mc: ModelConf) -> Model:
@@ -111,6 +117,18 @@ def _frames(d: dict, flags: np.ndarray, reseats: int) -> dict:
     return d
 
 
+METRICS_START = 0.5
+"""[s] the summary metrics cover the frames after this time (the settle phase and the first
+transients are left out)."""
+
+
+def _window_note(d: dict, sel: np.ndarray, duration: float) -> dict:
+    if not sel.any():
+        d["note"] = (f"trial of {duration:.3g} s has no tracked frame after {METRICS_START} s, where the metrics start: "
+                     "they are empty (null)")
+    return d
+
+
 def summarize(result) -> dict:
     """Per-trial summary metrics after 0.5 s over the tracked frames (``Result.tracked``; frames
     flagged re-seated or diverged are excluded and counted): RMS error [mm] of the controlled
@@ -119,8 +137,9 @@ def summarize(result) -> dict:
     out = []
     tracked = result.tracked()
     for t in range(len(result.trials)):
-        sel = (result.time >= 0.5) & tracked[t]
+        sel = (result.time >= METRICS_START) & tracked[t]
         d = {"trial": t, "status": result.status[t], "hierarchy": hierarchy_label(result.trials[t].tasks.levels)}
+        _window_note(d, sel, float(result.time[-1]) if len(result.time) else 0.0)
         flags = np.zeros(len(result.time), np.uint8) if result.frame_flag is None else result.frame_flag[t]
         _frames(d, flags, 0 if result.reseats is None else result.reseats[t])
         d.update(_marker_metrics(result.marker_error[t, sel], result.controlled[t], result.marker_names))
@@ -284,13 +303,15 @@ def summarize_file(path: str, meta) -> dict:
 
     rows = []
     with h5py.File(path, "r") as f:
-        late = f["time"][()] >= 0.5
+        time = f["time"][()]
+        late = time >= METRICS_START
         lev_all = f["controlled_level"][()]
         names = [m.decode() if isinstance(m, bytes) else m for m in f["marker"][()]]
         for t in range(lev_all.shape[0]):
             flags = f["frame_flag"][t]
             sel = late & (flags == 0)
             d = {"trial": t, "status": meta.status[t], "hierarchy": hierarchy_label(meta.trials[t].tasks.levels)}
+            _window_note(d, sel, float(time[-1]) if len(time) else 0.0)
             _frames(d, flags, f["reseats"][t] if "reseats" in f else 0)
             d.update(_marker_metrics(f["marker_error"][t][sel], lev_all[t], names))
             d["params"] = meta.trials[t].params
@@ -359,8 +380,6 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
     summary["best"] = best
     if subject:
         summary["subject"] = subject
-    with open(os.path.join(outdir, "summary.json"), "w") as f:
-        json.dump(strict_json(summary), f, indent=1, allow_nan=False)
     figs = []
     pt = int(cfg.plot_trial) if best is None or len(rows) == 1 else best["trial"]
     if result is None:  # streamed: the figures read their trial back from the file
@@ -369,6 +388,8 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
     else:
         trial_map = {t: t for t in range(len(trials))}
     if cfg.plots:
+        t_fig = time.perf_counter()
+        log.info("drawing the figures of trial %d (PNG and PDF)%s", pt, " and the sweep comparisons" if len(rows) > 1 else "")
         figs += paper_figures_for(result, outdir, pt, trial_map[pt])
         keys = set().union(*(r["params"].keys() for r in rows))
         if {"kp", "kv"} <= keys:
@@ -380,6 +401,7 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
         for k in sorted(keys):
             if k == "stature_scale" or k.startswith("scale_"):
                 figs += save(sweep_plots.plot_scale_curve(rows, k), os.path.join(outdir, f"sweep_{k}"))
+        log.info("drew %d figure file(s) in %.1f s", len(figs), time.perf_counter() - t_fig)
     from ..io.opensim import write_mot
 
     k = trial_map[pt]
@@ -392,10 +414,13 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
         fps = float(cfg.animate_fps)
         model = models[trials[pt].model]
         frames = animation_frames(result, k, fps)
+        t_gif = time.perf_counter()
+        log.info("rendering the stick-figure GIF of trial %d (%d frames at %g fps)", pt, len(frames), fps)
         segments = Dynamics(model, trials=len(frames), dtype="float64", device="cpu").segment_positions(
             result.q[k, frames].astype(np.float64))
         figs.append(animate_trial(result, frames, segments, model.segment_parent,
                                   os.path.join(outdir, f"motion_trial{pt}.gif"), k, fps))
+        log.info("rendered %s in %.1f s", figs[-1], time.perf_counter() - t_gif)
     ok = sum(r["status"] == "ok" for r in rows)
     recovered = sum(r["status"] == "recovered" for r in rows)
     diverged = sum(r["status"] == "diverged" for r in rows)
@@ -407,5 +432,19 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
     if best is not None:
         log.info("best trial %d %s: RMS controlled-marker error after 0.5 s %.4f mm (%s)", best["trial"], best["params"],
                  best["rms_controlled_mm"], {k: round(v, 4) for k, v in best.items() if k.startswith("rms_level")})
-    log.info("wrote %s and %d figure/motion file(s) in %s", path, len(figs), outdir)
+    _write_summary(os.path.join(outdir, "summary.json"), summary)  # last: its presence marks the job complete
+    log.info("wrote %s, summary.json and %d figure/motion file(s) in %s", path, len(figs), outdir)
     return summary
+
+
+def _write_summary(path: str, summary: dict) -> None:
+    """``summary.json``, written under a temporary name and renamed (gather counts a job whose
+    summary exists: it is the last file the job writes)."""
+    tmp = path + ".partial"
+    try:
+        with open(tmp, "w") as f:
+            json.dump(strict_json(summary), f, indent=1, allow_nan=False)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)

@@ -1,7 +1,9 @@
 """Gather the results of a multirun: one table of per-trial summary metrics (CSV and HDF5).
 
-Only complete files count (``complete`` attribute set, written under the final name); a job
-killed mid-run leaves at most a ``*.partial`` file, which is skipped and reported.
+Only complete results count: the file's ``complete`` attribute set (it is written under a
+temporary name and renamed), and, inside a job folder (one Hydra made: ``.hydra/``), the job's
+``summary.json``, which the job writes last, after the results, the figures and the motion
+file. A job killed at any stage is skipped and reported. Tables this module wrote are ignored.
 """
 
 from __future__ import annotations
@@ -17,20 +19,30 @@ import numpy as np
 __all__ = ["find_results", "gather", "write_table"]
 
 
+TABLE_ATTR = "mdcwarp_table"
+"""Root attribute of the tables :func:`write_table` writes (never gathered as results)."""
+
+
 def find_results(root: str) -> tuple[list[Path], list[Path]]:
     """(complete result files, incomplete ones) under ``root``."""
     complete, incomplete = [], []
     for p in sorted(Path(root).rglob("*.h5*")):
         if p.name.endswith(".partial"):
-            incomplete.append(p)
+            if not p.name.startswith("gathered"):
+                incomplete.append(p)
             continue
         if p.suffix != ".h5":
             continue
         try:
             with h5py.File(p, "r") as f:
-                (complete if f.attrs.get("complete", False) and "q" in f else incomplete).append(p)
+                if f.attrs.get(TABLE_ATTR, False):
+                    continue
+                done = f.attrs.get("complete", False) and "q" in f
         except OSError:
-            incomplete.append(p)
+            done = False
+        if done and (p.parent / ".hydra").is_dir() and not (p.parent / "summary.json").is_file():
+            done = False  # the job died after its results file, before its summary
+        (complete if done else incomplete).append(p)
     return complete, incomplete
 
 
@@ -74,7 +86,8 @@ def _rows(path: Path, t0: float) -> list[dict]:
                     r[f"rms_level{k}_mm"] = float(1e3 * np.sqrt(np.nanmean(rms_m[t, lev[t] == k] ** 2)))
                 r["rms_controlled_mm"] = float(1e3 * np.sqrt(np.nanmean(rms_m[t, lev[t] > 0] ** 2)))
                 r["rms_all_mm"] = float(1e3 * np.sqrt(np.nanmean(rms_m[t] ** 2)))
-                r["max_controlled_mm"] = float(1e3 * np.nanmax(err[t][:, lev[t] > 0])) if np.any(lev[t] > 0) else np.nan
+                ctrl = err[t][:, lev[t] > 0]  # empty for a trial shorter than t0
+                r["max_controlled_mm"] = float(1e3 * np.nanmax(ctrl)) if ctrl.size else np.nan
                 if q_err is not None:
                     r["joint_rms_rad"] = float(np.sqrt(np.nanmean(q_err[t] ** 2)))
                 r["reseats"] = int(reseats[t])
@@ -121,5 +134,6 @@ def write_table(rows: list[dict], stem: str) -> tuple[str, str]:
                                       dtype=h5py.string_dtype())
             ds.dims[0].attach_scale(rid)
         f.attrs["complete"] = True
+        f.attrs[TABLE_ATTR] = True
     os.replace(tmp, h5_path)
     return csv_path, h5_path

@@ -118,7 +118,7 @@ class Reconstruction:
         rate = self.data[0].rate
         self.spf = max(1, int(round(1.0 / (rate * self.sim.dt))))
         self.dt = 1.0 / (rate * self.spf)
-        if abs(self.dt - self.sim.dt) > 1e-9 * self.sim.dt:
+        if abs(self.dt - self.sim.dt) > 0.05 * self.sim.dt:  # a few per cent are the rounding every rate needs
             log.info("control step %.4g ms instead of solver.dt=%.4g ms: a whole number of steps (%d) must fill one "
                      "capture frame (%g Hz)", 1e3 * self.dt, 1e3 * self.sim.dt, self.spf, rate)
         self.settle_steps = int(round(self.sim.settle / self.dt))

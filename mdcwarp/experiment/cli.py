@@ -1,0 +1,114 @@
+"""What the experiment scripts share on the command line: user errors as one line.
+
+A bad file, an unknown marker, a bad value, a missing device or a mistyped key is the user's to
+fix, so the script prints ``error: <message>`` on stderr and exits with status 2; the traceback
+is for developers (``HYDRA_FULL_ERROR=1``, Hydra's own switch, which the scripts pass in as
+``full_traceback``). Errors Hydra finds in the command line itself, before the job starts, are
+folded into the same one line.
+
+    cli = CommandLine(full_traceback=...)   # True where HYDRA_FULL_ERROR=1 (the script reads it)
+
+    @hydra.main(...)
+    def main(cfg):
+        with cli.job():
+            run_track(...)
+
+    if __name__ == "__main__":
+        with cli:
+            main()
+"""
+
+from __future__ import annotations
+
+import sys
+from contextlib import contextmanager
+
+__all__ = ["USAGE_ERROR", "CommandLine", "one_line"]
+
+USAGE_ERROR = 2
+"""Exit status of a run stopped by a user error (as argparse and most Unix tools use)."""
+
+_HYDRA_HINT = "Set the environment variable HYDRA_FULL_ERROR=1 for a complete stack trace."
+
+
+def _user_error_types() -> tuple:
+    from omegaconf.errors import OmegaConfBaseException
+
+    return ValueError, FileNotFoundError, IsADirectoryError, ImportError, OmegaConfBaseException
+
+
+def one_line(text: str) -> str:
+    """``error: `` and the message on one line (OmegaConf and Hydra spread theirs over several)."""
+    return "error: " + (" ".join(text.replace(_HYDRA_HINT, "").split()) or "the command line was refused")
+
+
+class _HeldStderr:
+    """stderr that holds what is written until the run starts (then passes everything through):
+    the job begins, or Hydra logs its first record (a multirun launching its jobs)."""
+
+    def __init__(self, real):
+        self.real, self.held, self.passing = real, [], False
+
+    def write(self, s):
+        if not self.passing and s.startswith("["):  # a log record: the run has begun
+            self.release()
+        if self.passing:
+            return self.real.write(s)
+        self.held.append(s)
+        return len(s)
+
+    def flush(self):
+        if self.passing:
+            self.real.flush()
+
+    def release(self):
+        if not self.passing:
+            self.passing = True
+            self.real.write("".join(self.held))
+            self.held = []
+
+    def __getattr__(self, name):
+        return getattr(self.real, name)
+
+
+class CommandLine:
+    """Context of one script run: see the module docstring."""
+
+    def __init__(self, full_traceback: bool = False):
+        self.full_traceback = bool(full_traceback)
+        self._stderr: _HeldStderr | None = None
+
+    def __enter__(self):
+        if not self.full_traceback:
+            self._stderr = _HeldStderr(sys.stderr)
+            sys.stderr = self._stderr
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        held = self._stderr
+        if held is None:
+            return False
+        sys.stderr = held.real
+        text = "".join(held.held)
+        if kind is SystemExit and not held.passing and exc.code not in (0, None) and "Traceback" not in text:
+            # Hydra refused the command line (bad override, unknown group option) before the run
+            print(one_line(text), file=sys.stderr, flush=True)
+            sys.exit(USAGE_ERROR)
+        held.release()
+        return False
+
+    def __getstate__(self):  # the parallel launchers pickle the task function, and this with it
+        return {"full_traceback": self.full_traceback, "_stderr": None}
+
+    @contextmanager
+    def job(self):
+        """The job's body: output passes through from here; a user error ends it as one line."""
+        if self._stderr is not None:
+            self._stderr.release()
+        try:
+            yield
+        except _user_error_types() as e:
+            if self.full_traceback:
+                raise
+            print(one_line(str(e) or type(e).__name__), file=sys.stderr, flush=True)
+            sys.exit(USAGE_ERROR)
