@@ -61,7 +61,7 @@ def _bars(metrics: dict, key: str, ylabel: str, title: str = ""):
 
     solvers = list(metrics)
     names = list(metrics[solvers[0]][0][key])
-    fig, ax = plt.subplots(figsize=(max(6, 0.3 * len(names) + 2), 4))
+    fig, ax = plt.subplots(figsize=(max(6, 0.3 * len(names) + 2), 4), layout="constrained")
     w = 0.8 / len(solvers)
     for i, s in enumerate(solvers):
         ax.bar(np.arange(len(names)) + i * w, [metrics[s][0][key][x] for x in names], w, label=s)
@@ -71,7 +71,6 @@ def _bars(metrics: dict, key: str, ylabel: str, title: str = ""):
     ax.grid(alpha=0.3, axis="y", which="both")
     ax.legend()
     ax.set_title(title, fontsize=8)
-    fig.tight_layout()
     return fig
 
 

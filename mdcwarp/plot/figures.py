@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 
 import matplotlib
 
@@ -10,18 +11,43 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["plot_joint_angles", "plot_markers", "plot_errors", "save", "paper_figures"]
+from ..model.skeleton import ROOT_FLOATING, SLIDE  # noqa: E402
+
+__all__ = ["plot_joint_angles", "plot_markers", "plot_errors", "save", "paper_figures", "FIG3_MARKERS"]
 
 ARM_DOFS = ("shoulder_flexion", "shoulder_abduction", "shoulder_rotation", "elbow_flexion", "pronation",
             "wrist_flexion", "wrist_deviation")
+LEG_DOFS = ("hip_flexion", "hip_abduction", "hip_rotation", "knee_flexion", "ankle_dorsiflexion", "ankle_inversion")
+LEGS_MOVE_DEG = 5.0
+"""[deg] fig. 2 shows the legs when one of their angles spans more than this (the legs are tracked)."""
+FIG3_MARKERS = 4
+"""Markers in fig. 3 by default (x, y, z each: 12 panels): the level-1 markers first, then the worst."""
+FIG4_MARKER_LINES = 8
+"""Up to this many controlled markers, fig. 4 draws one error line per marker; beyond, one per level."""
+BOUND_NOTE = ("The bound covers the part of the joint error that the tracked markers determine, "
+              "not the joints they leave free.")
+ROOT_SLIDES = tuple(d.name for d in ROOT_FLOATING.dofs if d.kind == SLIDE)
+"""The free root's translations: fig. 4 shows their error in mm, apart from the angles."""
+
+
+PLOT_POINTS = 1500
+"""Samples per line at most (a longer recording is drawn every k-th frame: a page shows no more,
+and drawing and the PDFs stay fast)."""
+
+
+def _frames(result) -> slice:
+    return slice(None, None, max(1, -(-len(result.time) // PLOT_POINTS)))
 
 
 def save(fig, path_stem: str, formats=("png", "pdf")) -> list[str]:
     """Save ``fig`` as ``path_stem.png`` and ``.pdf``; returns the paths."""
     out = []
+    if fig.get_layout_engine() is not None:  # solve the layout once, not once per file
+        fig.canvas.draw()
+        fig.set_layout_engine("none")
     for ext in formats:
         p = f"{path_stem}.{ext}"
-        fig.savefig(p, dpi=150, bbox_inches="tight")
+        fig.savefig(p, dpi=150)  # the layout already fits the figure (a tight box would draw it twice)
         out.append(p)
     plt.close(fig)
     return out
@@ -47,35 +73,54 @@ def _flag_note(flagged: bool) -> str:
     return "\nshaded: frames not tracked (re-seated after a divergence, or diverged)" if flagged else ""
 
 
-def _title(result, trial):
-    tr = result.trials[trial]
-    lv = " > ".join("{" + ", ".join(level) + "}" for level in tr.tasks.levels)
-    return f"trial {trial}: {lv}"
+def _title(result, trial) -> str:
+    """Short: the trial and its hierarchy (spelt out up to six markers, else counted)."""
+    levels = result.trials[trial].tasks.levels
+    n = sum(len(lv) for lv in levels)
+    if n <= 6:
+        return f"trial {trial}: " + " > ".join("{" + ", ".join(lv) + "}" for lv in levels)
+    return f"trial {trial}: {n} markers in {len(levels)} level{'s' if len(levels) > 1 else ''}"
+
+
+def _moves(result, trial, names) -> bool:
+    idx = [result.coord_names.index(n) for n in names if n in result.coord_names]
+    a = np.rad2deg(result.angles[trial][:, idx])
+    with np.errstate(invalid="ignore"):
+        return bool(idx) and bool(np.nanmax(np.nanmax(a, 0) - np.nanmin(a, 0)) > LEGS_MOVE_DEG)
 
 
 def plot_joint_angles(result, trial: int = 0):
-    """Fig. 2: shoulder, elbow and wrist angles [deg] over time (reconstructed; truth dashed)."""
-    fig, axes = plt.subplots(len(ARM_DOFS), 2, figsize=(9, 11), sharex=True)
-    t = result.time
-    for col, side in enumerate(("r", "l")):
-        for row, base in enumerate(ARM_DOFS):
-            ax = axes[row, col]
-            name = f"{base}_{side}"
-            i = result.coord_names.index(name)
-            ax.plot(t, np.rad2deg(result.angles[trial, :, i]), lw=1.4, label="reconstructed")
+    """Fig. 2: arm angles [deg] over time, and the legs' when they move (reconstructed; truth dashed)."""
+    dofs = list(ARM_DOFS)
+    if _moves(result, trial, [f"{b}_{s}" for b in LEG_DOFS for s in "rl"]):
+        dofs += LEG_DOFS
+    dofs = [b for b in dofs if f"{b}_r" in result.coord_names]
+    ncol = 2 if len(dofs) > 8 else 1  # arms and legs side by side
+    nrow = -(-len(dofs) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(6.5 * ncol + 1.5, 1.45 * nrow + 1), sharex=True, squeeze=False,
+                             layout="constrained")
+    f = _frames(result)
+    t = result.time[f]
+    for k, base in enumerate(dofs):
+        ax = axes[k % nrow, k // nrow]
+        for side, color in (("r", "tab:blue"), ("l", "tab:orange")):
+            i = result.coord_names.index(f"{base}_{side}")
+            ax.plot(t, np.rad2deg(result.angles[trial, f, i]), lw=1.3, color=color, label="right" if side == "r" else "left")
             if result.angles_true is not None:
-                ax.plot(t, np.rad2deg(result.angles_true[trial, :, i]), "k--", lw=0.9, label="ground truth")
-            ax.set_ylabel(f"{base.replace('_', ' ')}\n[deg]", fontsize=8)
-            ax.tick_params(labelsize=7)
-            ax.grid(alpha=0.3)
-            if row == 0:
-                ax.set_title("right arm" if side == "r" else "left arm", fontsize=10)
-    for ax in axes[-1]:
-        ax.set_xlabel("time [s]")
-    axes[0, 0].legend(fontsize=7, loc="best")
+                ax.plot(t, np.rad2deg(result.angles_true[trial, f, i]), "--", lw=0.9, color="k" if side == "r" else "0.45",
+                        label=f"truth ({'right' if side == 'r' else 'left'})")
+        ax.set_ylabel(f"{base.replace('_', ' ')}\n[deg]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    for k in range(len(dofs), nrow * ncol):  # an empty cell when the count is odd
+        axes[k % nrow, k // nrow].set_visible(False)
+    for col in range(ncol):
+        last = axes[min(nrow, len(dofs) - col * nrow) - 1, col]
+        last.set_xlabel("time [s]")
+        last.xaxis.set_tick_params(labelbottom=True)
+    axes[0, -1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     flagged = _shade_flagged(axes, result, trial)
     fig.suptitle("Joint angles (" + _title(result, trial) + ")" + _flag_note(flagged), fontsize=10)
-    fig.tight_layout()
     return fig
 
 
@@ -85,50 +130,100 @@ def _controlled(result, trial):
     return sorted(idx, key=lambda i: (lev[i], i))
 
 
-def plot_markers(result, trial: int = 0):
-    """Fig. 3: tracked vs goal trajectory (x, y, z [m]) of every controlled marker."""
+def fig3_markers(result, trial: int = 0, count: int = FIG3_MARKERS) -> list[int]:
+    """The markers fig. 3 shows: the level-1 markers, then the worst tracked (RMS error), ``count`` in all."""
     idx = _controlled(result, trial)
-    fig, axes = plt.subplots(len(idx), 3, figsize=(10, 2.0 * len(idx) + 1), sharex=True, squeeze=False)
-    t = result.time
+    lev = result.controlled[trial]
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        rms = np.sqrt(np.nanmean(result.marker_error[trial] ** 2, axis=0))
+    first = [i for i in idx if lev[i] == 1][: max(1, count // 2)]
+    rest = sorted((i for i in idx if i not in first), key=lambda i: -np.nan_to_num(rms[i], nan=-1.0))
+    return first + rest[: count - len(first)]
+
+
+def plot_markers(result, trial: int = 0, markers=None):
+    """Fig. 3: tracked vs goal trajectory (x, y, z [m]) of the controlled markers ``markers``
+    (indices; default :func:`fig3_markers`: at most 12 panels)."""
+    idx = fig3_markers(result, trial) if markers is None else list(markers)
+    total = len(_controlled(result, trial))
+    fig, axes = plt.subplots(len(idx), 3, figsize=(10, 1.9 * len(idx) + 1), sharex=True, squeeze=False,
+                             layout="constrained")
+    f = _frames(result)
+    t = result.time[f]
     for r, m in enumerate(idx):
         for c, axn in enumerate("xyz"):
             ax = axes[r, c]
-            ax.plot(t, result.marker_goal[trial, :, m, c], "k--", lw=1.0, label="goal")
-            ax.plot(t, result.marker_tracked[trial, :, m, c], lw=1.3, alpha=0.85, label="tracked")
+            ax.plot(t, result.marker_goal[trial, f, m, c], "k--", lw=1.0, label="goal")
+            ax.plot(t, result.marker_tracked[trial, f, m, c], lw=1.3, alpha=0.85, label="tracked")
             ax.set_ylabel(f"{result.marker_names[m]} {axn} [m]\n(level {result.controlled[trial, m]})", fontsize=8)
             ax.tick_params(labelsize=7)
             ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    axes[0, 0].legend(fontsize=7)
+    axes[0, 2].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     flagged = _shade_flagged(axes, result, trial)
-    fig.suptitle("Controlled markers: tracked vs goal (" + _title(result, trial) + ")" + _flag_note(flagged), fontsize=10)
-    fig.tight_layout()
+    shown = "" if len(idx) == total else f"; {len(idx)} of {total}: level 1 and the worst tracked"
+    fig.suptitle("Markers, tracked vs goal (" + _title(result, trial) + shown + ")" + _flag_note(flagged), fontsize=10)
     return fig
 
 
 def plot_errors(result, trial: int = 0):
-    """Fig. 4: marker-error margins [mm] and joint-error margins [deg] over time."""
+    """Fig. 4: marker errors [mm] (per marker, or per level beyond ``FIG4_MARKER_LINES`` markers),
+    the joint-error estimate of the rotations [deg] with its bound, and of the root's translation [mm]."""
     idx = _controlled(result, trial)
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    t = result.time
-    for m in idx:
-        a1.plot(t, 1e3 * result.marker_error[trial, :, m], lw=1.1,
-                label=f"{result.marker_names[m]} (level {result.controlled[trial, m]})")
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True, height_ratios=(3, 3, 1.4),
+                                     layout="constrained")
+    f = _frames(result)
+    t = result.time[f]
+    if len(idx) <= FIG4_MARKER_LINES:
+        for m in idx:
+            a1.plot(t, 1e3 * result.marker_error[trial, f, m], lw=1.1,
+                    label=f"{result.marker_names[m]} (level {result.controlled[trial, m]})")
+    else:
+        for k in range(result.level_error.shape[2]):
+            n = int(np.sum(result.controlled[trial] == k + 1))
+            if n:
+                a1.plot(t, 1e3 * result.level_error[trial, f, k], lw=1.1, label=f"level {k + 1} ({n} markers, RMS)")
     a1.set_ylabel("marker error [mm]")
     a1.set_yscale("log")
     a1.grid(alpha=0.3, which="both")
-    a1.legend(fontsize=8)
-    a2.plot(t, np.rad2deg(result.dq_bound[trial]), "k", lw=1.2, label=r"bound $\|\bar J_\otimes\|\,\|\Delta x_\otimes\|$")
-    a2.plot(t, np.rad2deg(result.dq_max[trial]), lw=1.0, label=r"max$_j\ \Delta q_j$")
-    a2.plot(t, np.rad2deg(result.dq_min[trial]), lw=1.0, label=r"min$_j\ \Delta q_j$")
-    a2.set_ylabel("joint error [deg]\n(slides: mm x 57.3)")
-    a2.set_xlabel("time [s]")
+    a1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.08, 1.0))
+    rot = [j for j, n in enumerate(result.dof_names) if n not in ROOT_SLIDES]
+    slides = [j for j, n in enumerate(result.dof_names) if n in ROOT_SLIDES]
+    dq = result.dq[trial, f]
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        bound = np.rad2deg(result.dq_bound[trial, f])
+        hi = np.rad2deg(np.nanmax(dq[:, rot], axis=1))
+        lo = np.rad2deg(np.nanmin(dq[:, rot], axis=1))
+        a2.plot(t, hi, lw=1.0, label="max over joints of Δq")
+        a2.plot(t, lo, lw=1.0, label="min over joints of Δq")
+        b2 = a2.twinx()  # the bound has its own scale: on real data it is far above the estimate
+        b2.plot(t, bound, "k", lw=1.0, alpha=0.8, label="bound ‖J̄⊗‖ ‖Δx⊗‖ (right axis)")
+        if slides:
+            a3.plot(t, 1e3 * np.nanmax(np.abs(dq[:, slides]), axis=1), lw=1.0, color="tab:green",
+                    label=r"max over the root's translations")
+        spread = np.nanpercentile(np.abs(np.concatenate([hi, lo])), 99.5) if np.isfinite(hi).any() else np.nan
+        top = np.nanpercentile(bound, 99.5) if np.isfinite(bound).any() else np.nan
+    if np.isfinite(spread) and spread > 0:  # spikes (the settle phase, a re-seat) would flatten the rest
+        a2.set_ylim(-1.2 * spread, 1.2 * spread)
+    if np.isfinite(top) and top > 0:
+        b2.set_ylim(0.0, 1.2 * top)
+    a2.set_ylabel("joint error [deg]")
+    b2.set_ylabel("bound [deg]")
     a2.grid(alpha=0.3)
-    a2.legend(fontsize=8)
-    flagged = _shade_flagged((a1, a2), result, trial)
+    lines = a2.get_lines() + b2.get_lines()
+    a2.legend(lines, [ln.get_label() for ln in lines], fontsize=7, loc="upper left", bbox_to_anchor=(1.08, 1.0))
+    a3.set_ylabel("root [mm]")
+    a3.grid(alpha=0.3)
+    if slides:
+        a3.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.08, 1.0))
+    a3.set_xlabel("time [s]")
+    flagged = _shade_flagged((a1, a2, a3), result, trial)
     fig.suptitle("Error margins (" + _title(result, trial) + ")" + _flag_note(flagged), fontsize=10)
-    fig.tight_layout()
+    fig.text(0.01, -0.01, "Joint errors are the estimate Δq = J̄⊗ Δx⊗ (eq. 14-17); the bound's norm "
+             "runs over every DoF (rad and m); the axes stop at the 99.5th percentile. " + BOUND_NOTE, fontsize=7, ha="left", va="top", wrap=True)
     return fig
 
 

@@ -21,7 +21,7 @@ def plot_gain_heatmap(rows: list[dict], x: str = "kp", y: str = "kv", metric: st
         v = r.get(metric, np.nan) if r["status"] in ("ok", "recovered") else np.nan
         Z[ys.index(r["params"][y]), xs.index(r["params"][x])] = v
         rec[ys.index(r["params"][y]), xs.index(r["params"][x])] = r["status"] == "recovered"
-    fig, ax = plt.subplots(figsize=(7, 5.5))
+    fig, ax = plt.subplots(figsize=(7, 5.5), layout="constrained")
     with np.errstate(invalid="ignore", divide="ignore"):
         im = ax.imshow(np.log10(Z), origin="lower", cmap="viridis_r", aspect="auto")
     for i in range(len(ys)):
@@ -40,7 +40,6 @@ def plot_gain_heatmap(rows: list[dict], x: str = "kp", y: str = "kv", metric: st
     cb = fig.colorbar(im, ax=ax)
     cb.set_label(f"log$_{{10}}$ {metric.replace('_mm', '')} [mm]")
     ax.set_title(f"RMS marker error of the controlled markers (after 0.5 s)\nover the {x} x {y} grid; red: best; r: re-seated (tracked frames only); div.: diverged", fontsize=9)
-    fig.tight_layout()
     return fig
 
 
@@ -51,7 +50,7 @@ def plot_hierarchies(rows: list[dict], top: int | None = None):
     if top:
         ok = ok[:top]
     L = max(int(k[len("rms_level"):-len("_mm")]) for r in ok for k in r if k.startswith("rms_level"))
-    fig, ax = plt.subplots(figsize=(8, 0.22 * len(ok) + 1.5))
+    fig, ax = plt.subplots(figsize=(8, 0.22 * len(ok) + 1.5), layout="constrained")
     y = np.arange(len(ok))
     allv = []
     for k in range(1, L + 1):
@@ -70,7 +69,6 @@ def plot_hierarchies(rows: list[dict], top: int | None = None):
     ax.legend(fontsize=7, loc="lower right")
     ax.grid(alpha=0.3, which="both")
     ax.set_title("Marker grouping and priority order (best overall first)", fontsize=9)
-    fig.tight_layout()
     return fig
 
 
@@ -78,7 +76,7 @@ def plot_scale_curve(rows: list[dict], key: str = "stature_scale"):
     """RMS marker error [mm] of the controlled and of all markers versus a scale factor."""
     ok = sorted([r for r in rows if r["status"] == "ok" and key in r["params"]], key=lambda r: r["params"][key])
     s = [r["params"][key] for r in ok]
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(6, 4), layout="constrained")
     ax.plot(s, [r["rms_controlled_mm"] for r in ok], "o-", label="controlled markers")
     ax.plot(s, [r["rms_all_mm"] for r in ok], "s--", label="all markers")
     ax.set_xlabel(f"{key.replace('_', ' ')} (reconstruction model / default)")
@@ -87,5 +85,4 @@ def plot_scale_curve(rows: list[dict], key: str = "stature_scale"):
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     ax.set_title("Tracking error versus model scaling", fontsize=9)
-    fig.tight_layout()
     return fig
