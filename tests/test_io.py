@@ -98,7 +98,7 @@ def test_streamed_file_equals_in_memory_file(tmp_path):
     assert meta.q is None and meta.status == ["ok", "ok"]
     b = w.close(meta)
     with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
-        for name in ("q", "angles", "torque", "marker_goal", "marker_error", "dq_bound", "dq_max", "level_cond", "rank", "q_true",
+        for name in ("q", "angles", "torque", "marker_goal", "marker_error", "dq_bound", "dq_max", "level_cond", "task_rank", "q_true",
                      "controlled_level", "status"):
             np.testing.assert_array_equal(fa[name][()], fb[name][()], err_msg=name)
         assert fb.attrs["complete"]
@@ -132,3 +132,33 @@ def test_gather_reads_both_schema_versions(result, tmp_path):
     err = result.angles - result.angles_true
     sel = result.time >= 0.5
     assert new[0]["joint_rms_rad"] == pytest.approx(float(np.sqrt(np.nanmean(err[0, sel] ** 2))), rel=1e-5)
+
+
+def test_task_rank_attribute_access_and_one_hierarchy_spelling(result, tmp_path):
+    """xarray's attribute access reaches the rank (``ds.task_rank``; ``ds.rank`` is a method), and
+    the hierarchy reads the same in the file as in summary.json."""
+    xr = pytest.importorskip("xarray")
+    from mdcwarp.experiment.track import summarize
+
+    p = write_result(tmp_path / "r.h5", result)
+    with xr.open_dataset(p, engine="h5netcdf") as ds:
+        assert ds.task_rank.dims == ("trial", "time")
+        np.testing.assert_array_equal(ds.task_rank.values, result.rank)
+        assert list(ds["hierarchy"].values) == [r["hierarchy"] for r in summarize(result)["trials"]]
+        assert ds["hierarchy"].values[1] == "{LELB,RWRA}>{RSHO,LWRA}"
+
+
+def test_streamed_summary_equals_in_memory_summary(result, tmp_path):
+    """The summary computed back from the file (a streamed run's) equals the in-memory one,
+    joint errors against the truth included."""
+    from mdcwarp.experiment.track import strict_json, summarize, summarize_file
+
+    p = write_result(tmp_path / "r.h5", result)
+    a, b = strict_json(summarize(result)), strict_json(summarize_file(p, result))
+    for ra, rb in zip(a["trials"], b["trials"]):
+        assert ra.keys() == rb.keys() and "joint_rms" in rb
+        for k in ra:
+            if isinstance(ra[k], float):
+                assert rb[k] == pytest.approx(ra[k], rel=1e-5), k
+            elif k == "joint_rms":
+                assert rb[k] == pytest.approx(ra[k], rel=1e-4, abs=1e-6)

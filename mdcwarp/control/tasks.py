@@ -45,6 +45,11 @@ class TaskSpec:
             raise ValueError(f"kp and kv need one value per level ({L} levels), got {np.shape(self.kp)} and {np.shape(self.kv)}")
         return kp, kv
 
+    @property
+    def label(self) -> str:
+        """The hierarchy in one spelling everywhere (summary, results file, tables): '{RSHO,LWRA}>{LELB,RWRA}'."""
+        return ">".join("{" + ",".join(lv) + "}" for lv in self.levels)
+
     def validate(self, available: Sequence[str], where: str = "the data") -> None:
         """Raise ValueError naming the problem: empty level, unknown or repeated marker, bad gain."""
         if len(self.levels) == 0:

@@ -21,8 +21,8 @@ __all__ = ["hierarchy_label", "ordered_partitions", "hierarchies", "expand_trial
 
 
 def hierarchy_label(levels: Sequence[Sequence[str]]) -> str:
-    """'{RSHO,LWRA}>{LELB,RWRA}' (highest level first)."""
-    return ">".join("{" + ",".join(lv) + "}" for lv in levels)
+    """'{RSHO,LWRA}>{LELB,RWRA}' (highest level first): ``TaskSpec.label``'s spelling."""
+    return TaskSpec(levels=[list(lv) for lv in levels]).label
 
 
 def _set_partitions(items: list):

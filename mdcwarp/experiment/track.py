@@ -122,6 +122,23 @@ METRICS_START = 0.5
 transients are left out)."""
 
 
+def _joint_rms(e: np.ndarray, names) -> dict:
+    """Per-coordinate RMS [rad | m] of the joint errors ``e`` (frames, coordinates)."""
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return dict(zip(names, np.sqrt(np.nanmean(e * e, axis=0)).round(6).tolist()))
+
+
+SUMMARY_UNITS = {
+    "rms_level*_mm, rms_controlled_mm, rms_all_mm, rms_marker_mm, max_error_mm": "mm",
+    "joint_rms": "rad for angles, m for the root's translation (pelvis_tx, pelvis_ty, pelvis_tz)",
+    "frames_tracked_fraction": "1", "reseats, frames_flagged": "count",
+    "info.wall_time, info.compile_time": "s", "info.dt": "s", "info.seconds_per_trial_step": "s",
+    "subject.stature_m": "m", "subject.static_rms_mm": "mm", "subject.segment_scale": "1 (length factors)",
+}
+"""Units of summary.json's fields (written into it)."""
+
+
 def _window_note(d: dict, sel: np.ndarray, duration: float) -> dict:
     if not sel.any():
         d["note"] = (f"trial of {duration:.3g} s has no tracked frame after {METRICS_START} s, where the metrics start: "
@@ -144,10 +161,7 @@ def summarize(result) -> dict:
         _frames(d, flags, 0 if result.reseats is None else result.reseats[t])
         d.update(_marker_metrics(result.marker_error[t, sel], result.controlled[t], result.marker_names))
         if result.angles_true is not None:
-            with np.errstate(invalid="ignore"), warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                e = result.angles[t, sel] - result.angles_true[t, sel]
-                d["joint_rms"] = dict(zip(result.coord_names, np.sqrt(np.nanmean(e * e, axis=0)).round(6).tolist()))
+            d["joint_rms"] = _joint_rms(result.angles[t, sel] - result.angles_true[t, sel], result.coord_names)
         d["params"] = result.trials[t].params
         out.append(d)
     return {"trials": out, "info": result.info}
@@ -314,6 +328,9 @@ def summarize_file(path: str, meta) -> dict:
             _window_note(d, sel, float(time[-1]) if len(time) else 0.0)
             _frames(d, flags, f["reseats"][t] if "reseats" in f else 0)
             d.update(_marker_metrics(f["marker_error"][t][sel], lev_all[t], names))
+            if "angles_true" in f:  # as summarize() does in memory
+                coords = [c.decode() if isinstance(c, bytes) else c for c in f["coordinate"][()]]
+                d["joint_rms"] = _joint_rms(f["angles"][t][sel] - f["angles_true"][t][sel], coords)
             d["params"] = meta.trials[t].params
             rows.append(d)
     return {"trials": rows, "info": meta.info}
@@ -380,6 +397,8 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
     summary["best"] = best
     if subject:
         summary["subject"] = subject
+    summary["units"] = SUMMARY_UNITS
+    summary["metrics_start_s"] = METRICS_START
     figs = []
     pt = int(cfg.plot_trial) if best is None or len(rows) == 1 else best["trial"]
     if result is None:  # streamed: the figures read their trial back from the file

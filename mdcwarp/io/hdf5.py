@@ -22,8 +22,17 @@ from ..result import Result, frame_metrics
 
 __all__ = ["SCHEMA_VERSION", "write_result", "read_result", "read_trials", "VARIABLES", "FRAME_VARIABLES", "ResultWriter"]
 
-SCHEMA_VERSION = "2.0"
-"""2.0: q over ``qpos`` (quaternions for ball joints), ``angles`` over ``coordinate``; 1.0 had q over ``dof``."""
+SCHEMA_VERSION = "3.0"
+"""3.0: ``task_rank`` (was ``rank``, which xarray's ``Dataset.rank`` method shadows), ``hierarchy``
+spelt as in summary.json (``{A,B}>{C}``); 2.0: q over ``qpos`` (quaternions for ball joints),
+``angles`` over ``coordinate``; 1.0 had q over ``dof``."""
+
+DATASET_NAMES = {"rank": "task_rank"}
+"""Result attribute -> dataset name where they differ."""
+
+
+def _ds(name: str) -> str:
+    return DATASET_NAMES.get(name, name)
 
 # name: (dims, units, description)
 VARIABLES = {
@@ -115,7 +124,7 @@ class ResultWriter:
             integer = name in ("rank", "frame_flag")
             dt = {"rank": np.int32, "frame_flag": np.uint8}.get(name, fdt)
             chunks = (1, min(F, chunk_frames)) + shape[2:]
-            ds = f.create_dataset(name, shape=shape, dtype=dt, chunks=chunks, compression=compression,
+            ds = f.create_dataset(_ds(name), shape=shape, dtype=dt, chunks=chunks, compression=compression,
                                   fillvalue=0 if integer else np.nan)
             self._describe(ds, dims, units, desc)
 
@@ -133,7 +142,7 @@ class ResultWriter:
             arrays.update(frame_metrics(arrays["marker_tracked"], arrays["marker_goal"], arrays["dq"]))
         for name in FRAME_VARIABLES:
             if name in arrays and arrays[name] is not None:
-                self.f[name][:, f0:f1] = arrays[name]
+                self.f[_ds(name)][:, f0:f1] = arrays[name]
 
     def close(self, result, config_yaml: str = "", attrs: dict | None = None) -> str:
         """Per-trial variables (status, parameters, hierarchy, controlled levels, q_true) and root
@@ -167,10 +176,10 @@ class ResultWriter:
                 ds = f.create_dataset(f"param_{k}", data=np.array([str(v) for v in vals], dtype=object), dtype=str_t)
             ds.dims[0].attach_scale(f["trial"])
             ds.attrs["long_name"] = f"sweep parameter {k}"
-        levels = [" | ".join(",".join(lv) for lv in tr.tasks.levels) for tr in result.trials]
+        levels = [tr.tasks.label for tr in result.trials]
         ds = f.create_dataset("hierarchy", data=np.array(levels, dtype=object), dtype=str_t)
         ds.dims[0].attach_scale(f["trial"])
-        ds.attrs["long_name"] = "marker subsets by level, highest first ('|' separates levels)"
+        ds.attrs["long_name"] = "marker subsets by level, highest first: {A,B}>{C}"
         aux = " ".join(["status", "hierarchy"] + [f"param_{k}" for k in keys])  # CF auxiliary coordinates
         for name in VARIABLES:
             if name in f:
@@ -230,7 +239,7 @@ def read_trials(path: str, trial_objs, index):
 
     idx = list(index)
     with h5py.File(path, "r") as f:
-        get = {k: (f[k][idx] if k in f else None) for k in FRAME_VARIABLES + ("q_true", "angles_true")}
+        get = {k: (f[_ds(k)][idx] if _ds(k) in f else None) for k in FRAME_VARIABLES + ("q_true", "angles_true")}
         dec = lambda a: [x.decode() if isinstance(x, bytes) else x for x in a]  # noqa: E731
         names = {k: dec(f[k][()]) if k in f else [] for k in ("qpos", "coordinate", "opensim_coordinate")}
         return Result(time=f["time"][()], status=dec(f["status"][idx]), controlled=f["controlled_level"][idx],
