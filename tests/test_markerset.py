@@ -189,7 +189,8 @@ def test_motion_registration_is_opt_in_and_recorded(tmp_path):
     _write_trc(tmp_path / "static.trc", static)
     for register, expect in (("auto", "static"), ("static", "static"), ("motion", "motion")):
         dc = DataConf(kind="trc", path="motion.trc", static=str(tmp_path / "static.trc"), register=register)
-        _, record = fit_subject_from_config(dc, build_human(markerset="cmu41"), static, 80.0)
+        motion = static.select(static.labels, frames=slice(0, 3))  # re-registration on 3 frames: quick
+        _, record = fit_subject_from_config(dc, build_human(markerset="cmu41"), motion, 80.0)
         assert record["registration"] == expect
         assert ("re-registered on the motion" in record["offsets_fitted_on"]) == (expect == "motion")
         assert "static.trc" in record["offsets_fitted_on"]

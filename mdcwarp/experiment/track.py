@@ -362,6 +362,7 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
     os.makedirs(outdir, exist_ok=True)
     subject = {}
     models, data, trials = build_job(cfg, subject)
+    log.info("setting up %d trial(s): goal splines, start postures, kernels", len(trials))
     rec = make_solver(cfg, models, data, trials)
     log.info("reconstructing %s: %d frames at %g Hz, %d DoF, %d trial(s) (%d model variant(s), %d data item(s)) on %s (%s)",
              data[0].source, data[0].nframes, data[0].rate, models[0].n, len(trials), len(models), len(data),

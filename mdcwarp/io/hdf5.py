@@ -125,6 +125,7 @@ class ResultWriter:
             dt = {"rank": np.int32, "frame_flag": np.uint8}.get(name, fdt)
             chunks = (1, min(F, chunk_frames)) + shape[2:]
             ds = f.create_dataset(_ds(name), shape=shape, dtype=dt, chunks=chunks, compression=compression,
+                                  shuffle=compression is not None,  # byte shuffle: floats compress ~15 % better
                                   fillvalue=0 if integer else np.nan)
             self._describe(ds, dims, units, desc)
 
@@ -154,7 +155,7 @@ class ResultWriter:
             if a is not None:
                 dims, units, desc = VARIABLES[name]
                 ds = f.create_dataset(name, data=np.asarray(a, np.float64), chunks=(1, min(a.shape[1], 256), a.shape[2]),
-                                      compression="gzip")
+                                      compression="gzip", shuffle=True)
                 self._describe(ds, dims, units, desc)
         dims, units, desc = VARIABLES["controlled_level"]
         ds = f.create_dataset("controlled_level", data=np.asarray(result.controlled, np.int32))
