@@ -87,7 +87,7 @@ def load_module(module, device: str) -> None:
     t0 = time.perf_counter()
     _load_locked(module, device)
     if time.perf_counter() - t0 > 2.0:
-        log.info("compiled %s for %s in %.1f s (cached for later runs)", module.name, device, time.perf_counter() - t0)
+        log.info("compiled kernels for %s in %.1f s (cached for later runs)", device, time.perf_counter() - t0)
 
 
 def _load_locked(module, device: str) -> None:
