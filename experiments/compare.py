@@ -10,7 +10,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from mdcwarp.experiment.cli import CommandLine
+from mdcwarp.experiment.cli import CommandLine, job_number
 from mdcwarp.experiment.config import register_configs
 
 register_configs()
@@ -19,7 +19,7 @@ cli = CommandLine(full_traceback=os.environ.get("HYDRA_FULL_ERROR") == "1")
 
 @hydra.main(version_base=None, config_path="../conf", config_name="track")
 def main(cfg: DictConfig):
-    with cli.job():
+    with cli.job(job_number()):
         from mdcwarp.experiment.compare import run_compare
 
         run_compare(OmegaConf.to_container(cfg, resolve=True), HydraConfig.get().runtime.output_dir, OmegaConf.to_yaml(cfg))

@@ -12,7 +12,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from mdcwarp.experiment.cli import CommandLine
+from mdcwarp.experiment.cli import CommandLine, job_number
 from mdcwarp.experiment.config import register_configs
 
 register_configs()
@@ -21,7 +21,7 @@ cli = CommandLine(full_traceback=os.environ.get("HYDRA_FULL_ERROR") == "1")
 
 @hydra.main(version_base=None, config_path="../conf", config_name="markerset")
 def main(cfg: DictConfig):
-    with cli.job():
+    with cli.job(job_number()):
         from mdcwarp.experiment.markerset import run_markerset
 
         run_markerset(OmegaConf.to_container(cfg, resolve=True), HydraConfig.get().runtime.output_dir)

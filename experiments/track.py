@@ -13,7 +13,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from mdcwarp.experiment.cli import CommandLine
+from mdcwarp.experiment.cli import CommandLine, job_number
 from mdcwarp.experiment.config import register_configs
 
 register_configs()
@@ -22,7 +22,7 @@ cli = CommandLine(full_traceback=os.environ.get("HYDRA_FULL_ERROR") == "1")
 
 @hydra.main(version_base=None, config_path="../conf", config_name="track")
 def main(cfg: DictConfig):
-    with cli.job():
+    with cli.job(job_number()):
         from mdcwarp.experiment import run_track
 
         hc = HydraConfig.get()

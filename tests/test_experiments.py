@@ -81,6 +81,8 @@ def test_two_job_multirun_and_gather(tmp_path, launcher):
     r = subprocess.run([sys.executable, TRACK, "--multirun", f"hydra/launcher={launcher}", *TINY, "gains.kp=100,400",
                         f"hydra.sweep.dir={out}"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
+    for k in (0, 1):  # the parallel jobs' log lines carry their job number
+        assert f"job {k}: setting up" in (out / str(k) / "track.log").read_text()
     files = sorted(out.rglob("results.h5"))
     assert len(files) == 2
     kp = []

@@ -20,10 +20,11 @@ folded into the same one line.
 
 from __future__ import annotations
 
+import logging
 import sys
 from contextlib import contextmanager
 
-__all__ = ["USAGE_ERROR", "CommandLine", "one_line"]
+__all__ = ["USAGE_ERROR", "CommandLine", "one_line", "job_number"]
 
 USAGE_ERROR = 2
 """Exit status of a run stopped by a user error (as argparse and most Unix tools use)."""
@@ -101,14 +102,45 @@ class CommandLine:
         return {"full_traceback": self.full_traceback, "_stderr": None}
 
     @contextmanager
-    def job(self):
-        """The job's body: output passes through from here; a user error ends it as one line."""
+    def job(self, number: int | None = None):
+        """The job's body: output passes through from here; a user error ends it as one line.
+        ``number``: the job's number in a multirun, put in front of its log lines (parallel jobs'
+        lines interleave)."""
         if self._stderr is not None:
             self._stderr.release()
+        tag = _JobTag(number) if number is not None else None
+        if tag is not None:
+            logging.getLogger("mdcwarp").addFilter(tag)
         try:
             yield
         except _user_error_types() as e:
             if self.full_traceback:
                 raise
-            print(one_line(str(e) or type(e).__name__), file=sys.stderr, flush=True)
+            print(one_line((f"job {number}: " if number is not None else "") + (str(e) or type(e).__name__)),
+                  file=sys.stderr, flush=True)
             sys.exit(USAGE_ERROR)
+        finally:
+            if tag is not None:
+                logging.getLogger("mdcwarp").removeFilter(tag)
+
+
+class _JobTag(logging.Filter):
+    """Puts "job N: " in front of every mdcwarp log message."""
+
+    def __init__(self, number: int):
+        super().__init__()
+        self.prefix = f"job {number}: "
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if not str(record.msg).startswith(self.prefix):
+            record.msg = self.prefix + str(record.msg)
+        return True
+
+
+def job_number() -> int | None:
+    """The running Hydra job's number in a multirun, else None (a single run needs no tag)."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    hc = HydraConfig.get()
+    return int(hc.job.num) if hc.mode == RunMode.MULTIRUN else None
