@@ -145,6 +145,34 @@ def test_gather_counts_a_job_only_when_its_summary_exists(tmp_path):
     assert len(rows2) == len(rows) and [p.parent.name for p in incomplete2] == ["job1"]
 
 
+@pytest.mark.parametrize("stage", ["results", "figures", "motion file"])
+def test_job_failing_at_each_writing_stage_is_not_counted(tmp_path, monkeypatch, stage):
+    """A job that dies while writing its results, its figures or its motion file leaves no
+    summary.json, so gather does not count it; one that dies in the results leaves no file at all."""
+    import mdcwarp.experiment.track as track
+    import mdcwarp.io.hdf5 as hdf5
+    import mdcwarp.io.opensim as opensim
+    import mdcwarp.plot.figures as figures
+
+    def die(*a, **k):
+        raise RuntimeError(f"killed while writing the {stage}")
+
+    if stage == "results":
+        monkeypatch.setattr(hdf5.ResultWriter, "close", die)
+    elif stage == "figures":
+        monkeypatch.setattr(figures, "paper_figures", die)
+    else:
+        monkeypatch.setattr(opensim, "write_mot", die)
+    out = tmp_path / "job"
+    (out / ".hydra").mkdir(parents=True)  # a Hydra job folder
+    with pytest.raises(RuntimeError, match="killed"):
+        track.run_track({"device": "cpu", "data": {"duration": 0.6}, "plots": stage != "motion file"}, str(out))
+    assert not (out / "summary.json").exists() and not list(out.glob("*.partial"))
+    rows, incomplete = gather(str(tmp_path))
+    assert rows == []
+    assert [p.name for p in incomplete] == ([] if stage == "results" else ["results.h5"])
+
+
 def test_stick_figure_animation(tmp_path):
     from mdcwarp.control import TaskSpec
     from mdcwarp.dynamics import Dynamics
