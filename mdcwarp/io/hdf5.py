@@ -118,6 +118,7 @@ class ResultWriter:
                  "coordinate": len(names["coordinate"]), "opensim_coordinate": len(names["opensim_coordinate"]),
                  "marker": M, "xyz": 3, "level": L}
         fdt = np.float32 if np.dtype(dtype) == np.float32 else np.float64
+        self.float_type = fdt
         for name in FRAME_VARIABLES:
             dims, units, desc = VARIABLES[name]
             shape = tuple(sizes[d] for d in dims)
@@ -154,7 +155,8 @@ class ResultWriter:
             a = getattr(result, name, None)
             if a is not None:
                 dims, units, desc = VARIABLES[name]
-                ds = f.create_dataset(name, data=np.asarray(a, np.float64), chunks=(1, min(a.shape[1], 256), a.shape[2]),
+                # in the run's precision: a float32 run's errors against the truth need no more
+                ds = f.create_dataset(name, data=np.asarray(a, self.float_type), chunks=(1, min(a.shape[1], 256), a.shape[2]),
                                       compression="gzip", shuffle=True)
                 self._describe(ds, dims, units, desc)
         dims, units, desc = VARIABLES["controlled_level"]
