@@ -126,7 +126,7 @@ class ResultWriter:
             dt = {"rank": np.int32, "frame_flag": np.uint8}.get(name, fdt)
             chunks = (1, min(F, chunk_frames)) + shape[2:]
             ds = f.create_dataset(_ds(name), shape=shape, dtype=dt, chunks=chunks, compression=compression,
-                                  shuffle=compression is not None,  # byte shuffle: floats compress ~15 % better
+                                  shuffle=compression is not None,  # bytes grouped by significance before gzip
                                   fillvalue=0 if integer else np.nan)
             self._describe(ds, dims, units, desc)
 
