@@ -317,15 +317,15 @@ def summarize_file(path: str, meta) -> dict:
 
     rows = []
     with h5py.File(path, "r") as f:
-        time = f["time"][()]
-        late = time >= METRICS_START
+        times = f["time"][()]
+        late = times >= METRICS_START
         lev_all = f["controlled_level"][()]
         names = [m.decode() if isinstance(m, bytes) else m for m in f["marker"][()]]
         for t in range(lev_all.shape[0]):
             flags = f["frame_flag"][t]
             sel = late & (flags == 0)
             d = {"trial": t, "status": meta.status[t], "hierarchy": hierarchy_label(meta.trials[t].tasks.levels)}
-            _window_note(d, sel, float(time[-1]) if len(time) else 0.0)
+            _window_note(d, sel, float(times[-1]) if len(times) else 0.0)
             _frames(d, flags, f["reseats"][t] if "reseats" in f else 0)
             d.update(_marker_metrics(f["marker_error"][t][sel], lev_all[t], names))
             if "angles_true" in f:  # as summarize() does in memory

@@ -170,7 +170,8 @@ def register_markers(model: Model, static: MarkerData, markers=None, q0: np.ndar
 
 class _Problem:
     """The static fit's residuals r(x), x = (posture step [n], log stature factor, log segment
-    factors [nseg], segment radii [nseg]); finite-difference Jacobians batched in Warp launches."""
+    factors [nseg], the radii of the segments that carry markers without priors); finite-difference
+    Jacobians batched in Warp launches."""
 
     def __init__(self, generic: Model, targets: np.ndarray, mass: float):
         self.g = generic
@@ -337,6 +338,7 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
     sol = least_squares(prob.evaluate, x0, jac=prob.jacobian, bounds=(lo, hi), method="trf", max_nfev=200, x_scale="jac",
                         loss=LOSS)
     dq, logk, logf, _ = prob.split(sol.x)
+    q_static = generic.integrate(prob.q_base, dq)
     seg = {name: round(float(np.exp(v)), 4) for name, v in zip(generic.segment_names, logf)}
     fitted = prob.model(logk, logf)
     # the prior offsets move with their segments; the others wait for registration
@@ -345,14 +347,14 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
     for i, s in enumerate(prob.seg_of):
         offs[i] = offs[i] * k_rel * seg[generic.segment_names[s]] / _factor(generic, s)
     # markers without a prior go where the static posture puts them, then every marker is registered
-    R, p = prob.frames([fitted], generic.integrate(prob.q_base, dq)[None])
+    R, p = prob.frames([fitted], q_static[None])
     for i in prob.used:
         if not prob.prior[i]:
             s = prob.seg_of[i]
             offs[i] = R[0, s].T @ (X[i] - p[0, s])
     fitted = replace(fitted, marker_names=list(generic.marker_names), marker_link=generic.marker_link.copy(), marker_offset=offs,
                      marker_offset_sd=generic.marker_offset_sd.copy())
-    registered, before, after = register_markers(fitted, static, names, q0=generic.integrate(prob.q_base, dq))
+    registered, before, after = register_markers(fitted, static, names, q0=q_static)
     unplaced = registered.unplaced_markers
     if unplaced:
         msg = f"marker(s) {unplaced} have no offset in the marker set and no sample in the static trial: dropped"

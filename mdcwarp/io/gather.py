@@ -28,8 +28,7 @@ def find_results(root: str) -> tuple[list[Path], list[Path]]:
     complete, incomplete = [], []
     for p in sorted(Path(root).rglob("*.h5*")):
         if p.name.endswith(".partial"):
-            if not p.name.startswith("gathered"):
-                incomplete.append(p)
+            incomplete.append(p)
             continue
         if p.suffix != ".h5":
             continue
@@ -121,7 +120,7 @@ def write_table(rows: list[dict], stem: str) -> tuple[str, str]:
         w.writeheader()
         for r in rows:
             w.writerow({k: r.get(k, "") for k in cols})
-    tmp = h5_path + ".partial"
+    tmp = h5_path + ".table-partial"  # not a results file's ".partial": never reported as an interrupted job
     with h5py.File(tmp, "w") as f:
         rid = f.create_dataset("row", data=np.arange(len(rows)))
         rid.make_scale("row")

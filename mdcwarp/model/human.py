@@ -239,6 +239,9 @@ class Model:
         the distal one (the next joint of the chain, or de Leva's end point: vertex, fingertip;
         the foot's runs from heel to toe tip on the sole's level). Markers sit around it."""
         out = np.zeros((len(self.segment_names), 2, 3))
+        # the ankle height is one for both feet (it scales with the foot group): what the right
+        # leg's lengths leave of the hip height (build_human stacks it so)
+        ankle = self.root_height - sum(self.segment_length[self.segment_names.index(g)] for g in ("thigh_r", "shank_r"))
         first_dof = {int(s): int(np.flatnonzero(self.dof_segment == s)[0]) for s in np.unique(self.dof_segment)}
         for si, name in enumerate(self.segment_names):
             group = name[:-2] if name.endswith(("_l", "_r")) else name
@@ -251,9 +254,7 @@ class Model:
             elif group == "head":
                 out[si, 1] = (0.0, 0.0, L)
             elif group == "foot":
-                side = name[len(group):]
-                h = self.root_height - sum(self.segment_length[self.segment_names.index(g + side)] for g in ("thigh", "shank"))
-                out[si] = ((-0.25 * L, 0.0, -h), (0.75 * L, 0.0, -h))
+                out[si] = ((-0.25 * L, 0.0, -ankle), (0.75 * L, 0.0, -ankle))
             else:  # the hand hangs from the wrist
                 out[si, 1] = (0.0, 0.0, -L)
         return out
