@@ -13,7 +13,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from mdcwarp.experiment.cli import CommandLine, job_number
+from mdcwarp.experiment.cli import CommandLine, job_number, job_threads
 from mdcwarp.experiment.config import register_configs
 
 register_configs()
@@ -26,6 +26,8 @@ def main(cfg: DictConfig):
         from mdcwarp.experiment import run_track
 
         hc = HydraConfig.get()
+        if cfg.solver.threads is None:  # parallel jobs of a multirun share the cores
+            cfg.solver.threads = job_threads()
         summary = run_track(OmegaConf.to_container(cfg, resolve=True), hc.runtime.output_dir, OmegaConf.to_yaml(cfg),
                             overrides=list(hc.overrides.task))
     best = summary.get("best")

@@ -10,11 +10,13 @@ import time
 import h5py
 import numpy as np
 import pytest
+import yaml
 from hydra import compose, initialize_config_dir
 
 from conftest import ROOT
 from mdcwarp.experiment import build_job, expand_trials, ordered_partitions, register_configs
 from mdcwarp.io import gather
+from mdcwarp.sim.settings import available_cores
 
 TRACK = str(ROOT / "experiments" / "track.py")
 GATHER = str(ROOT / "experiments" / "gather.py")
@@ -86,10 +88,13 @@ def test_two_job_multirun_and_gather(tmp_path, launcher):
     files = sorted(out.rglob("results.h5"))
     assert len(files) == 2
     kp = []
+    # jobs running at once share the cores: joblib's n_jobs=2 halves them, submitit gives cpus_per_task=1
+    share = max(1, available_cores() // 2) if launcher == "local" else 1
     for f in files:
         with h5py.File(f, "r") as h:
             assert h.attrs["complete"]
             kp.append(float(h.attrs["overrides"].split("gains.kp=")[1].split()[0]))
+            assert yaml.safe_load(h.attrs["config_yaml"])["solver"]["threads"] == share
     assert sorted(kp) == [100.0, 400.0]
     g = subprocess.run([sys.executable, GATHER, str(out)], capture_output=True, text=True, timeout=300)
     assert g.returncode == 0, g.stderr

@@ -10,6 +10,7 @@ from mdcwarp.dynamics import Dynamics
 from mdcwarp.fit import tai_chi
 from mdcwarp.model import build_human
 from mdcwarp.sim import Reconstruction, SimSettings, Trial
+from mdcwarp.sim.reconstruct import trial_parts
 from reference import onto_markers, prioritized_qdd
 
 
@@ -246,3 +247,45 @@ def test_fast_math_is_a_gpu_setting():
                            sim=SimSettings(fast_math=f)) for f in (True, False)]
     assert not recs[0].fast_math and not recs[1].fast_math
     assert recs[0].ns is recs[1].ns
+
+
+def test_trial_parts_cover_the_axis_once():
+    for T in (1, 2, 5, 64, 1000):
+        for k in (1, 2, 3, 7, 64):
+            parts = trial_parts(T, k)
+            assert parts[0][0] == 0 and parts[-1][1] == T and len(parts) == min(k, T)
+            assert all(a < b for a, b in parts) and all(p[1] == q[0] for p, q in zip(parts, parts[1:]))
+            sizes = [b - a for a, b in parts]
+            assert max(sizes) - min(sizes) <= 1
+
+
+def test_cpu_threads_give_bit_identical_runs():
+    """The trial axis stepped by 1, 2 or 3 CPU threads: the same bits in every recorded field,
+    with a trial that diverges and is re-seated on the way (the host work between launches) and
+    trials of different lengths of work (one stops early)."""
+    model = build_human()
+    data = tai_chi(duration=1.5)
+    trials = [Trial(TaskSpec()), Trial(TaskSpec(kp=4e8, kv=1e5)), Trial(TaskSpec(levels=[["LWRA"]])),
+              Trial(TaskSpec(kp=900.0, kv=60.0)), Trial(TaskSpec(levels=[["RSHO", "LWRA", "LELB", "RWRA"]]))]
+    out = []
+    for threads in (1, 2, 3):
+        rec = Reconstruction(model, data, trials, device="cpu", dtype="float32",
+                             sim=SimSettings(settle=0.2, chunk=32, threads=threads))
+        assert rec.threads == threads and len(rec.trial_parts) == threads
+        out.append(rec.run(progress=False))
+    ref = out[0]
+    assert ref.reseats[1] >= 1 and ref.status[0] == "ok"
+    for res in out[1:]:
+        assert res.status == ref.status and np.array_equal(res.reseats, ref.reseats)
+        for name in ("q", "qd", "torque", "marker_tracked", "dq_bound", "level_cond"):
+            np.testing.assert_array_equal(getattr(res, name), getattr(ref, name), err_msg=name)
+        np.testing.assert_array_equal(res.frame_flag, ref.frame_flag)
+
+
+def test_threads_setting_is_checked_and_capped():
+    with pytest.raises(ValueError, match="threads"):
+        Reconstruction(build_human(), tai_chi(duration=0.5), [Trial(TaskSpec())], device="cpu",
+                       sim=SimSettings(threads=0))
+    rec = Reconstruction(build_human(), tai_chi(duration=0.5), [Trial(TaskSpec())] * 2, device="cpu",
+                         sim=SimSettings(threads=8))
+    assert rec.threads == 2  # no more threads than trials

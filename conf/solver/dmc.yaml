@@ -5,5 +5,6 @@
 #   max_gap [s], vmax [m/s], amax [m/s^2], sr_eps, sr_threshold, sr_damp, posture_metric
 #   (joint | mass), joint_limits, qd_limit [rad/s | m/s] (null: bounds from the data's marker
 #   speeds), divergence_factor, max_reseats, init, nominal;
-#   GPU throughput: kernel_code (auto | native | generic), fast_math, trial_pad [trials]
+#   GPU throughput: kernel_code (auto | native | generic), fast_math, trial_pad [trials];
+#   CPU: threads (null: every core the process may use, shared among a multirun's parallel jobs)
 name: dmc

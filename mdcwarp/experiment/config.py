@@ -90,6 +90,7 @@ class SolverConf:
     kernel_code: str = SimSettings.kernel_code
     fast_math: bool = SimSettings.fast_math  # GPU step with CUDA fast math
     trial_pad: int = SimSettings.trial_pad  # [trials] GPU: padding of the trial-minor scratch rows
+    threads: Optional[int] = SimSettings.threads  # noqa: UP045  CPU threads over the trial axis (null: every available core; a multirun's jobs share them)
     iterations: int = IKSettings.iters  # IK baseline: Gauss-Newton iterations per frame
     ik_damping: float = IKSettings.damping
 

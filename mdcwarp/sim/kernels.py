@@ -261,9 +261,10 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def step_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
-                    prm: Params, nsteps: int):
-        """Advance every trial by up to nsteps control steps (stops at its data's last frame)."""
-        t = wp.tid()
+                    prm: Params, nsteps: int, trial0: int):
+        """Advance trials trial0 .. trial0 + launch dim - 1 by up to nsteps control steps (each stops
+        at its data's last frame). A launch over part of the batch lets CPU threads share it."""
+        t = trial0 + wp.tid()
         v = st.model_id[t]
         d = g.data_id[t]
         for it in range(nsteps):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -10,10 +11,19 @@ from ..control.tasks import TaskSpec
 from ..dynamics.batch import TRIAL_PAD
 from ..types import KERNEL_CODES
 
-__all__ = ["Trial", "SimSettings", "START_POSTURES", "NOMINAL_POSTURES"]
+__all__ = ["Trial", "SimSettings", "START_POSTURES", "NOMINAL_POSTURES", "available_cores"]
 
 START_POSTURES = ("lsq", "lsq_controlled", "nominal")
 NOMINAL_POSTURES = ("initial", "zero")
+
+
+def available_cores() -> int:
+    """The CPU cores this process may run on (its affinity mask: what Slurm, taskset or a
+    container grant it), not the machine's count."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # no affinity masks (macOS, Windows)
+        return max(1, os.cpu_count() or 1)
 
 
 @dataclass
@@ -65,6 +75,11 @@ class SimSettings:
             the motion differs by float32 rounding (tests/test_gpu.py). The CPU step never uses it.
         trial_pad: on a GPU, unused trials at the end of each trial-minor row of the scratch
             arrays, so that rows are not a power of two apart (see ``dynamics.batch.TRIAL_PAD``).
+        threads: on the CPU, the trial axis is cut into this many contiguous parts, each stepped
+            by its own thread (Warp runs a CPU launch on the calling thread, without the GIL).
+            None (default): the cores this process may run on (``available_cores``); 1: one
+            thread. Results are bit-identical whatever the count (trials share no state). The
+            GPU ignores it.
     """
 
     dt: float = 1e-3
@@ -81,6 +96,7 @@ class SimSettings:
     kernel_code: str = "auto"
     fast_math: bool = True
     trial_pad: int = TRIAL_PAD
+    threads: int | None = None
 
     def validate(self) -> None:
         """Raise ValueError naming the first setting out of its range."""
@@ -104,5 +120,7 @@ class SimSettings:
             raise ValueError(f"sim.max_reseats={self.max_reseats!r}: use a count >= 0")
         if self.chunk < 1:
             raise ValueError(f"sim.chunk must be >= 1 frame, got {self.chunk!r}")
+        if self.threads is not None and (not isinstance(self.threads, (int, np.integer)) or self.threads < 1):
+            raise ValueError(f"sim.threads={self.threads!r}: use a count >= 1, or null for every available core")
         if not isinstance(self.trial_pad, (int, np.integer)) or self.trial_pad < 0:
             raise ValueError(f"sim.trial_pad={self.trial_pad!r}: use a count of trials >= 0")
