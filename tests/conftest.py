@@ -49,3 +49,17 @@ def shared_data():
 def random_q(model, T, rng, scale=1.0):
     """(T, nq) position states from uniform anatomical coordinates in [-scale, scale] [rad | m]."""
     return model.q_from_coordinates(rng.uniform(-scale, scale, (T, len(model.coord_names))))
+
+
+def write_trc(path, data):
+    """MarkerData as an OpenSim TRC (mm, y up), tab separated."""
+    R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # z up -> y up
+    xyz = 1e3 * data.xyz @ R.T
+    lines = [f"PathFileType\t4\t(X/Y/Z)\t{Path(path).name}",
+             "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
+             f"{data.rate}\t{data.rate}\t{data.nframes}\t{len(data.labels)}\tmm\t{data.rate}\t1\t{data.nframes}",
+             "Frame#\tTime\t" + "\t\t\t".join(data.labels),
+             "\t\t" + "\t".join(f"X{i + 1}\tY{i + 1}\tZ{i + 1}" for i in range(len(data.labels))), ""]
+    for f in range(data.nframes):
+        lines.append("\t".join([str(f + 1), f"{f / data.rate:.5f}"] + [f"{v:.4f}" for v in xyz[f].ravel()]))
+    Path(path).write_text("\n".join(lines) + "\n")

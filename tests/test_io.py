@@ -138,7 +138,7 @@ def test_task_rank_attribute_access_and_one_hierarchy_spelling(result, tmp_path)
     """xarray's attribute access reaches the rank (``ds.task_rank``; ``ds.rank`` is a method), and
     the hierarchy reads the same in the file as in summary.json."""
     xr = pytest.importorskip("xarray")
-    from mdcwarp.experiment.track import summarize
+    from mdcwarp.experiment.summary import summarize
 
     p = write_result(tmp_path / "r.h5", result)
     with xr.open_dataset(p, engine="h5netcdf") as ds:
@@ -151,7 +151,7 @@ def test_task_rank_attribute_access_and_one_hierarchy_spelling(result, tmp_path)
 def test_streamed_summary_equals_in_memory_summary(result, tmp_path):
     """The summary computed back from the file (a streamed run's) equals the in-memory one,
     joint errors against the truth included."""
-    from mdcwarp.experiment.track import strict_json, summarize, summarize_file
+    from mdcwarp.experiment.summary import strict_json, summarize, summarize_file
 
     p = write_result(tmp_path / "r.h5", result)
     a, b = strict_json(summarize(result)), strict_json(summarize_file(p, result))

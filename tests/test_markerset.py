@@ -7,7 +7,7 @@ import numpy as np
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from conftest import ROOT
+from conftest import ROOT, write_trc
 from mdcwarp.data import MarkerData
 from mdcwarp.fit import SubjectFit, fit_subject, plausibility, static_trial
 from mdcwarp.model import build_human, load_markerset
@@ -87,20 +87,6 @@ def _compose(name, overrides):
         return OmegaConf.to_container(compose(name, overrides=overrides), resolve=True)
 
 
-def _write_trc(path, data: MarkerData):
-    """The data as an OpenSim TRC (mm, y up), tab separated."""
-    R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # z up -> y up
-    xyz = 1e3 * data.xyz @ R.T
-    lines = ["PathFileType\t4\t(X/Y/Z)\tstatic.trc",
-             "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
-             f"{data.rate}\t{data.rate}\t{data.nframes}\t{len(data.labels)}\tmm\t{data.rate}\t1\t{data.nframes}",
-             "Frame#\tTime\t" + "\t\t\t".join(data.labels),
-             "\t\t" + "\t".join(f"X{i + 1}\tY{i + 1}\tZ{i + 1}" for i in range(len(data.labels))), ""]
-    for f in range(data.nframes):
-        lines.append("\t".join([str(f + 1), f"{f / data.rate:.5f}"] + [f"{v:.4f}" for v in xyz[f].ravel()]))
-    path.write_text("\n".join(lines) + "\n")
-
-
 def test_markerset_job_writes_a_set_that_reloads(tmp_path):
     """experiments/markerset.py's job on a TRC static trial with a set of labels and segments only:
     the written YAML loads as a marker set whose offsets put every marker where the static trial
@@ -110,7 +96,7 @@ def test_markerset_job_writes_a_set_that_reloads(tmp_path):
     truth, static = _static()
     ms = _without_offsets(load_markerset("cmu41"))
     (tmp_path / "mine.yaml").write_text(ms.to_yaml("labels and segments only"))
-    _write_trc(tmp_path / "static.trc", static)
+    write_trc(tmp_path / "static.trc", static)
     cfg = _compose("markerset", ["data=trc", f"data.path={tmp_path / 'static.trc'}",
                                  f"model.markerset={tmp_path / 'mine.yaml'}", "model.mass=80"])
     out = run_markerset(cfg, str(tmp_path / "out"))
@@ -186,7 +172,7 @@ def test_motion_registration_is_opt_in_and_recorded(tmp_path):
     from mdcwarp.experiment.track import fit_subject_from_config
 
     truth, static = _static()
-    _write_trc(tmp_path / "static.trc", static)
+    write_trc(tmp_path / "static.trc", static)
     for register, expect in (("auto", "static"), ("static", "static"), ("motion", "motion")):
         dc = DataConf(kind="trc", path="motion.trc", static=str(tmp_path / "static.trc"), register=register)
         motion = static.select(static.labels, frames=slice(0, 3))  # re-registration on 3 frames: quick

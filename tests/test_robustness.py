@@ -9,7 +9,7 @@ import pytest
 from conftest import random_q, step_devices
 from mdcwarp.control import ControllerSettings, TaskSpec
 from mdcwarp.data.trajectory import residual_cutoff
-from mdcwarp.experiment.track import strict_json, summarize
+from mdcwarp.experiment.summary import strict_json, summarize
 from mdcwarp.fit import tai_chi
 from mdcwarp.model import build_human
 from mdcwarp.sim import Reconstruction, SimSettings, Trial

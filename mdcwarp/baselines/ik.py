@@ -184,4 +184,5 @@ class InverseKinematics:
                       q_true=q_true, info=info, q_names=list(m0.q_names), coord_names=list(m0.coord_names),
                       angles=m0.coordinates(Q.astype(np.float64)).astype(self.dtype),
                       opensim_names=os_names, opensim_angles=os_angles.astype(self.dtype),
-                      angles_true=None if q_true is None else m0.coordinates(q_true))
+                      angles_true=None if q_true is None else m0.coordinates(q_true), rate=np.full(T, float(rate)),
+                      frames=np.array([self.data[tr.data].nframes for tr in self.trials]))

@@ -17,7 +17,8 @@ from dataclasses import replace
 import numpy as np
 
 from .opensim_ik import opensim_available, run_opensim_ik
-from .track import build_job, job_config, make_solver, strict_json
+from .summary import strict_json
+from .track import build_job, job_config, make_solver
 
 __all__ = ["run_compare", "solver_metrics"]
 

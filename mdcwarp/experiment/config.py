@@ -59,7 +59,8 @@ class DataConf:
     up: Optional[str] = None  # noqa: UP045  vertical axis of the file (default: y for TRC, from C3D)
     first_frame: int = 0
     last_frame: Optional[int] = None  # noqa: UP045
-    static: Optional[str] = None  # noqa: UP045  static trial for scaling (default: the first frames)
+    paths: Any = None  # several recordings in one job: files, glob patterns or entries (mdcwarp.experiment.recordings)
+    static: Any = None  # static trial for scaling (default: the first frames); with data.paths also several, matched by folder
     scale: bool = True  # estimate the subject's scaling and register the markers before tracking
     opensim_model: Optional[str] = None  # noqa: UP045  .osim model for OpenSim's IK in the comparison
     register: str = "auto"  # offsets from: static (the static trial only) | motion (then re-registered on the motion's first second) | auto (static when data.static is given)

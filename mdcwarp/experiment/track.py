@@ -11,8 +11,7 @@ import json
 import logging
 import os
 import time
-import warnings
-from dataclasses import asdict, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 
@@ -23,12 +22,22 @@ from ..fit.scaling import fit_subject, register_markers, scaled_copy
 from ..fit.synthetic import range_of_motion, tai_chi
 from ..model.human import Model, build_human
 from ..sim.reconstruct import Reconstruction
-from ..sim.settings import SimSettings
+from ..sim.settings import SimSettings, Trial
 from .config import DataConf, ModelConf, SolverConf, TrackConf
-from .sweep import expand_trials, hierarchy_label
+from .recordings import Recording, recordings_from_config
+from .summary import (
+    METRICS_START,
+    SUMMARY_UNITS,
+    best_trial,
+    strict_json,
+    summarize,
+    summarize_file,
+    write_summary,
+)
+from .sweep import expand_trials
 
-__all__ = ["run_track", "build_job", "make_solver", "model_from_config", "data_from_config", "settings_from_config",
-           "summarize", "job_config"]
+__all__ = ["run_track", "build_job", "build_batches", "Batch", "make_solver", "model_from_config", "data_from_config", "settings_from_config",
+           "job_config"]
 
 SYNTHETIC = ("tai_chi", "rom")
 """Data kinds generated with a known joint trajectory (noise, gap and model-mismatch options)."""
@@ -90,99 +99,6 @@ def settings_from_config(sc: SolverConf) -> tuple[SimSettings, ControllerSetting
     """Solver config group -> (SimSettings, ControllerSettings)."""
     values = asdict(sc)
     return _pick(SimSettings, values), _pick(ControllerSettings, values)
-
-
-def _marker_metrics(e: np.ndarray, lev: np.ndarray, names) -> dict:
-    """Summary metrics [mm] of one trial from its marker errors ``e`` (frames after 0.5 s, M) [m]
-    and each marker's level ``lev`` (M,), 0 = not controlled."""
-    d = {}
-    with np.errstate(invalid="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        rms = np.sqrt(np.nanmean(e * e, axis=0))
-        for k in range(1, int(lev.max()) + 1):
-            d[f"rms_level{k}_mm"] = float(1e3 * np.sqrt(np.nanmean(rms[lev == k] ** 2)))
-        d["rms_controlled_mm"] = float(1e3 * np.sqrt(np.nanmean(rms[lev > 0] ** 2)))
-        d["rms_all_mm"] = float(1e3 * np.sqrt(np.nanmean(rms ** 2)))
-        d["rms_marker_mm"] = {names[i]: float(1e3 * rms[i]) for i in np.flatnonzero(lev > 0)}
-        ctrl = e[:, lev > 0]
-        d["max_error_mm"] = float(1e3 * np.nanmax(ctrl)) if ctrl.size else float("nan")
-    return d
-
-
-def _frames(d: dict, flags: np.ndarray, reseats: int) -> dict:
-    """The trial's recovery record: re-seats, and the share of frames its metrics cover."""
-    d["reseats"] = int(reseats)
-    d["frames_flagged"] = int((flags != 0).sum())
-    d["frames_tracked_fraction"] = float((flags == 0).mean()) if flags.size else 1.0
-    return d
-
-
-METRICS_START = 0.5
-"""[s] the summary metrics cover the frames after this time (the settle phase and the first
-transients are left out)."""
-
-
-def _joint_rms(e: np.ndarray, names) -> dict:
-    """Per-coordinate RMS [rad | m] of the joint errors ``e`` (frames, coordinates)."""
-    with np.errstate(invalid="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return dict(zip(names, np.sqrt(np.nanmean(e * e, axis=0)).round(6).tolist()))
-
-
-SUMMARY_UNITS = {
-    "rms_level*_mm, rms_controlled_mm, rms_all_mm, rms_marker_mm, max_error_mm": "mm",
-    "joint_rms": "rad for angles, m for the root's translation (pelvis_tx, pelvis_ty, pelvis_tz)",
-    "frames_tracked_fraction": "1", "reseats, frames_flagged": "count",
-    "info.wall_time, info.compile_time": "s", "info.dt": "s", "info.seconds_per_trial_step": "s",
-    "subject.stature_m": "m", "subject.static_rms_mm": "mm", "subject.segment_scale": "1 (length factors)",
-}
-"""Units of summary.json's fields (written into it)."""
-
-
-def _window_note(d: dict, sel: np.ndarray, duration: float) -> dict:
-    if not sel.any():
-        d["note"] = (f"trial of {duration:.3g} s has no tracked frame after {METRICS_START} s, where the metrics start: "
-                     "they are empty (null)")
-    return d
-
-
-def summarize(result) -> dict:
-    """Per-trial summary metrics after 0.5 s over the tracked frames (``Result.tracked``; frames
-    flagged re-seated or diverged are excluded and counted): RMS error [mm] of the controlled
-    markers per level, of each controlled marker, of all markers; joint RMS error against truth
-    [rad | m] where known."""
-    out = []
-    tracked = result.tracked()
-    for t in range(len(result.trials)):
-        sel = (result.time >= METRICS_START) & tracked[t]
-        d = {"trial": t, "status": result.status[t], "hierarchy": hierarchy_label(result.trials[t].tasks.levels)}
-        _window_note(d, sel, float(result.time[-1]) if len(result.time) else 0.0)
-        flags = np.zeros(len(result.time), np.uint8) if result.frame_flag is None else result.frame_flag[t]
-        _frames(d, flags, 0 if result.reseats is None else result.reseats[t])
-        d.update(_marker_metrics(result.marker_error[t, sel], result.controlled[t], result.marker_names))
-        if result.angles_true is not None:
-            d["joint_rms"] = _joint_rms(result.angles[t, sel] - result.angles_true[t, sel], result.coord_names)
-        d["params"] = result.trials[t].params
-        out.append(d)
-    return {"trials": out, "info": result.info}
-
-
-def strict_json(obj):
-    """``obj`` with every NaN or infinite float as None (JSON ``null``: strict parsers reject NaN),
-    numpy scalars and arrays as Python values."""
-    if isinstance(obj, dict):
-        return {str(k): strict_json(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [strict_json(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return strict_json(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if np.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
 
 
 def _trim_unseen(d: MarkerData, names) -> MarkerData:
@@ -249,16 +165,26 @@ def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass
     return model, record
 
 
-def build_job(cfg, subject: dict | None = None):
-    """Models, data items and trials of a job (sweeps expanded into the trial axis). For marker
-    files the subject is scaled and the markers placed first (:func:`fit_subject_from_config`);
-    what they were fitted on goes into ``subject`` when a dict is given."""
-    cfg = job_config(cfg)
-    mc, dc = cfg.model, cfg.data
-    levels = [list(lv) for lv in cfg.markers.levels]
+@dataclass
+class Batch:
+    """One Reconstruction's share of a job: recordings of one marker set and capture rate (or the
+    synthetic data items), their fitted models (one per recording and sweep scale), the trials
+    (recordings x sweep points) and, per data item, its label and subject record."""
+
+    models: list
+    data: list
+    trials: list
+    labels: list = field(default_factory=list)
+    subjects: list = field(default_factory=list)
+
+
+def _recording_items(cfg: TrackConf, r: Recording) -> tuple[Model, list, list, dict]:
+    """The fitted model, data items, hierarchy and subject record of recording ``r``."""
+    mc, dc = replace(cfg.model, markerset=r.markerset), r.data
+    levels = [list(lv) for lv in r.levels]
     data_keys = list(dict.fromkeys(cfg.sweep.seeds)) if cfg.sweep.seeds else [None]  # one data item per seed
     base_model = model_from_config(mc)
-    data = []
+    data, record = [], {}
     if dc.kind in SYNTHETIC:
         for seed in data_keys:
             data.append(data_from_config(dc if seed is None else replace(dc, seed=seed), base_model))
@@ -273,15 +199,50 @@ def build_job(cfg, subject: dict | None = None):
         if missing:
             log.info("model markers (%s) absent from the data: %s", mc.markerset, missing)
         base_model, record = fit_subject_from_config(dc, base_model, data[0], float(mc.mass))
-        if subject is not None:
-            subject.update(record)
     if any("*" in lv for lv in levels):  # markers=all: every model marker the data contain
         seen = set().union(*({lb for lb, v in zip(d.labels, d.valid.any(0)) if v} for d in data))
         every = [m for m in base_model.marker_names if m in seen]
         levels = [[m for x in lv for m in (every if x == "*" else [x])] for lv in levels]
-    trials, model_keys, data_keys = expand_trials(levels, cfg.gains, cfg.sweep)
-    models = [scaled_copy(base_model, scale, dict(segs)) for scale, segs in model_keys]
-    return models, data, trials
+    return base_model, data, levels, record
+
+
+def build_batches(cfg) -> list[Batch]:
+    """The job as batches (one Reconstruction each): its recordings (``data.path`` or
+    ``data.paths``, :mod:`~mdcwarp.experiment.recordings`) fitted one by one, then grouped by marker
+    set and capture rate, in order of first appearance; sweeps multiply with the recordings. With
+    several recordings each trial's ``params`` name its ``recording``."""
+    cfg = job_config(cfg)
+    recordings = recordings_from_config(cfg)
+    several = len(recordings) > 1
+    batches: dict[tuple, Batch] = {}
+    for r in recordings:
+        base_model, data, levels, record = _recording_items(cfg, r)
+        trials, model_keys, _ = expand_trials(levels, cfg.gains, cfg.sweep)
+        b = batches.setdefault((r.markerset, data[0].rate), Batch([], [], []))
+        m0, d0 = len(b.models), len(b.data)
+        b.models += [scaled_copy(base_model, scale, dict(segs)) for scale, segs in model_keys]
+        b.data += data
+        b.labels += [r.label] * len(data)
+        b.subjects += [record] * len(data)
+        for tr in trials:
+            params = {"recording": r.label, **tr.params} if several else tr.params
+            b.trials.append(Trial(tr.tasks, model=m0 + tr.model, data=d0 + tr.data, params=params))
+    return list(batches.values())
+
+
+def build_job(cfg, subject: dict | None = None):
+    """Models, data items and trials of a job of one batch (sweeps expanded into the trial axis;
+    :func:`build_batches` for several recordings). For marker files the subject is scaled and the
+    markers placed first (:func:`fit_subject_from_config`); what they were fitted on goes into
+    ``subject`` when a dict is given."""
+    batches = build_batches(cfg)
+    if len(batches) > 1:
+        raise ValueError(f"the job's recordings form {len(batches)} batches (marker sets or capture rates differ): "
+                         "use build_batches")
+    b = batches[0]
+    if subject is not None and b.subjects and b.subjects[0]:
+        subject.update(b.subjects[0])
+    return b.models, b.data, b.trials
 
 
 def make_solver(cfg, models, data, trials):
@@ -311,31 +272,6 @@ def _should_stream(cfg: TrackConf, rec) -> bool:
     return per_frame * rec.nframes > 2 * 1024 ** 3
 
 
-def summarize_file(path: str, meta) -> dict:
-    """Per-trial summary metrics computed from a results file, trial by trial (bounded memory)."""
-    import h5py
-
-    rows = []
-    with h5py.File(path, "r") as f:
-        times = f["time"][()]
-        late = times >= METRICS_START
-        lev_all = f["controlled_level"][()]
-        names = [m.decode() if isinstance(m, bytes) else m for m in f["marker"][()]]
-        for t in range(lev_all.shape[0]):
-            flags = f["frame_flag"][t]
-            sel = late & (flags == 0)
-            d = {"trial": t, "status": meta.status[t], "hierarchy": hierarchy_label(meta.trials[t].tasks.levels)}
-            _window_note(d, sel, float(times[-1]) if len(times) else 0.0)
-            _frames(d, flags, f["reseats"][t] if "reseats" in f else 0)
-            d.update(_marker_metrics(f["marker_error"][t][sel], lev_all[t], names))
-            if "angles_true" in f:  # as summarize() does in memory
-                coords = [c.decode() if isinstance(c, bytes) else c for c in f["coordinate"][()]]
-                d["joint_rms"] = _joint_rms(f["angles"][t][sel] - f["angles_true"][t][sel], coords)
-            d["params"] = meta.trials[t].params
-            rows.append(d)
-    return {"trials": rows, "info": meta.info}
-
-
 def paper_figures_for(result, outdir: str, label: int, k: int) -> list[str]:
     """The paper's figures of row ``k`` of ``result``, named after trial ``label``."""
     from ..plot.figures import paper_figures
@@ -351,96 +287,149 @@ def paper_figures_for(result, outdir: str, label: int, k: int) -> list[str]:
     return paths
 
 
+def _subject_attrs(subject: dict) -> dict:
+    return {"subject_offsets_fitted_on": subject["offsets_fitted_on"], "subject_registration": subject["registration"],
+            "subject_stature_m": subject["stature_m"], "subject_static_rms_mm": subject["static_rms_mm"],
+            "subject_segment_scale": json.dumps(subject["segment_scale"])}
+
+
+def _solver_for(cfg: TrackConf, b: Batch, k: int, nbatches: int):
+    """The batch's solver, set up (goal splines, start postures) and announced."""
+    where = f"batch {k + 1}/{nbatches}: " if nbatches > 1 else ""
+    log.info("%ssetting up %d trial(s): goal splines, start postures, kernels", where, len(b.trials))
+    rec = make_solver(cfg, b.models, b.data, b.trials)
+    what = b.data[0].source if len(b.data) == 1 else f"{len(b.data)} recordings ({', '.join(dict.fromkeys(b.labels))})"
+    log.info("%sreconstructing %s: %d frames at %g Hz, %d DoF, %d trial(s) (%d model variant(s), %d data item(s)) on %s (%s)",
+             where, what, max(d.nframes for d in b.data), b.data[0].rate, b.models[0].n, len(b.trials), len(b.models),
+             len(b.data), rec.device, cfg.dtype)
+    return rec
+
+
 def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | None = None) -> dict:
-    """Run the configured reconstruction (all sweep points as one batch), write ``results.h5``,
-    ``summary.json`` and the figures into ``outdir``."""
+    """Run the configured reconstruction (all sweep points, and the recordings of one marker set
+    and rate, as one batch), write ``results.h5``, ``summary.json`` and the figures into ``outdir``."""
     from ..io.hdf5 import ResultWriter, read_trials, write_result
     from ..plot import sweeps as sweep_plots
     from ..plot.figures import save
+    from ..result import merge_results
 
     cfg = job_config(cfg)
     os.makedirs(outdir, exist_ok=True)
-    subject = {}
-    models, data, trials = build_job(cfg, subject)
-    log.info("setting up %d trial(s): goal splines, start postures, kernels", len(trials))
-    rec = make_solver(cfg, models, data, trials)
-    log.info("reconstructing %s: %d frames at %g Hz, %d DoF, %d trial(s) (%d model variant(s), %d data item(s)) on %s (%s)",
-             data[0].source, data[0].nframes, data[0].rate, models[0].n, len(trials), len(models), len(data),
-             rec.device, cfg.dtype)
+    stages, t_stage = {}, time.perf_counter()
+    batches = build_batches(cfg)
+    trials = [tr for b in batches for tr in b.trials]
+    labels = list(dict.fromkeys(lb for b in batches for lb in b.labels))
+    several = len(labels) > 1
+    subjects = {lb: rec for b in batches for lb, rec in zip(b.labels, b.subjects) if rec}
     path = os.path.join(outdir, cfg.results)
     attrs = {"overrides": " ".join(overrides or [])}
-    if subject:  # which data the marker offsets were fitted on, and the fitted subject
-        attrs.update({"subject_offsets_fitted_on": subject["offsets_fitted_on"], "subject_registration": subject["registration"],
-                      "subject_stature_m": subject["stature_m"], "subject_static_rms_mm": subject["static_rms_mm"],
-                      "subject_segment_scale": json.dumps(subject["segment_scale"])})
-    if _should_stream(cfg, rec):
-        m0 = models[0]
+    if subjects and not several:  # which data the marker offsets were fitted on, and the fitted subject
+        attrs.update(_subject_attrs(next(iter(subjects.values()))))
+    elif subjects:
+        attrs["subjects_json"] = json.dumps(strict_json(subjects))
+    stages["setup"] = time.perf_counter() - t_stage
+    if len(batches) == 1:
+        t_stage = time.perf_counter()
+        rec = _solver_for(cfg, batches[0], 0, 1)
+        stages["setup"] += time.perf_counter() - t_stage
+        stream = _should_stream(cfg, rec)
+    else:
+        if str(cfg.stream).lower() in ("true", "1", "yes"):
+            raise ValueError(f"stream=true needs one batch, and the recordings form {len(batches)} (their marker sets or "
+                             "capture rates differ): run one job per marker set and rate")
+        stream, rec = False, None
+    if stream:
+        m0, data = batches[0].models[0], batches[0].data
         names = {"qpos": m0.q_names, "dof": m0.dof_names, "coordinate": m0.coord_names,
                  "opensim_coordinate": rec.opensim_names}
         writer = ResultWriter(path, rec.T, np.arange(rec.nframes) / data[0].rate, names, m0.marker_names, rec.L,
                               rec.dtype)
         try:
             meta = rec.run(progress=True, sink=writer.write, keep=False)
+            t_stage = time.perf_counter()
             writer.close(meta, config_yaml, attrs)
+            stages["write"] = time.perf_counter() - t_stage
         except BaseException:
             writer.abort()
             raise
         log.info("streamed the recorded frames to %s (host memory bounded by one chunk)", path)
         summary = summarize_file(path, meta)
-        result = None
+        result, info = None, meta.info
     else:
-        result = rec.run(progress=True)
+        results = []
+        for k, b in enumerate(batches):
+            if rec is None:  # a single batch's solver exists already
+                t_stage = time.perf_counter()
+                rec = _solver_for(cfg, b, k, len(batches))
+                stages["setup"] += time.perf_counter() - t_stage
+            results.append(rec.run(progress=True))
+            rec = None  # its device memory goes before the next batch's
+        result = merge_results(results)
+        info = result.info
+        t_stage = time.perf_counter()
         write_result(path, result, config_yaml, attrs=attrs)
+        stages["write"] = time.perf_counter() - t_stage
         summary = summarize(result)
     rows = summary["trials"]
-    best = min((r for r in rows if r["status"] == "ok" and np.isfinite(r["rms_controlled_mm"])),
-               key=lambda r: r["rms_controlled_mm"], default=None)
+    best = best_trial(rows)
     summary["best"] = best
-    if subject:
-        summary["subject"] = subject
+    per_recording = {lb: [r for r in rows if r["params"].get("recording", lb) == lb] for lb in labels}
+    if several:
+        summary["best_per_recording"] = {lb: best_trial(rs) for lb, rs in per_recording.items()}
+        if subjects:
+            summary["subjects"] = subjects
+    elif subjects:
+        summary["subject"] = next(iter(subjects.values()))
     summary["units"] = SUMMARY_UNITS
     summary["metrics_start_s"] = METRICS_START
     figs = []
-    pt = int(cfg.plot_trial) if best is None or len(rows) == 1 else best["trial"]
-    if result is None:  # streamed: the figures read their trial back from the file
-        result = read_trials(path, [trials[pt]], [pt])
-        trial_map = {pt: 0}
-    else:
-        trial_map = {t: t for t in range(len(trials))}
+    t_fig = time.perf_counter()
+    for lb, rs in per_recording.items():  # the figures of each recording's best trial
+        b_r = best_trial(rs)
+        pt = (int(cfg.plot_trial) if not several else rs[0]["trial"]) if b_r is None or len(rows) == 1 else b_r["trial"]
+        if result is None:  # streamed: the figures read their trial back from the file
+            shown, k = read_trials(path, [trials[pt]], [pt]), 0
+        elif several:
+            shown, k = result.subset([pt]), 0
+        else:
+            shown, k = result, pt
+        tag = f"_{lb.replace('/', '_')}" if several else ""
+        if cfg.plots:
+            log.info("drawing the figures of trial %d%s (PNG and PDF)%s", pt, f" ({lb})" if several else "",
+                     " and the sweep comparisons" if len(rs) > 1 else "")
+            figs += paper_figures_for(shown, outdir, pt, k)
+            keys = set().union(*(r["params"].keys() for r in rs))
+            if {"kp", "kv"} <= keys:
+                figs += save(sweep_plots.plot_gain_heatmap(rs, "kp", "kv"), os.path.join(outdir, f"sweep_gains{tag}"))
+            elif {"kp", "kv_ratio"} <= keys:
+                figs += save(sweep_plots.plot_gain_heatmap(rs, "kp", "kv_ratio"), os.path.join(outdir, f"sweep_gains{tag}"))
+            if "hierarchy" in keys:
+                figs += save(sweep_plots.plot_hierarchies(rs), os.path.join(outdir, f"sweep_hierarchies{tag}"))
+            for key in sorted(keys):
+                if key == "stature_scale" or key.startswith("scale_"):
+                    figs += save(sweep_plots.plot_scale_curve(rs, key), os.path.join(outdir, f"sweep_{key}{tag}"))
+        from ..io.opensim import write_mot
+
+        own = shown.trial_frames(k)
+        figs.append(write_mot(os.path.join(outdir, f"motion_trial{pt}.mot"), shown.time[:own], shown.opensim_angles[k, :own],
+                              shown.opensim_names, name=f"mdcwarp trial {pt}" + (f" ({lb})" if several else "")))
+        if cfg.animate:
+            from ..dynamics import Dynamics
+            from ..plot.animate import animate_trial, animation_frames
+
+            fps = float(cfg.animate_fps)
+            model = next(b for b in batches if trials[pt] in b.trials).models[trials[pt].model]
+            frames = animation_frames(shown, k, fps)
+            t_gif = time.perf_counter()
+            log.info("rendering the stick-figure GIF of trial %d (%d frames at %g fps)", pt, len(frames), fps)
+            segments = Dynamics(model, trials=len(frames), dtype="float64", device="cpu").segment_positions(
+                shown.q[k, frames].astype(np.float64))
+            figs.append(animate_trial(shown, frames, segments, model.segment_parent,
+                                      os.path.join(outdir, f"motion_trial{pt}.gif"), k, fps))
+            log.info("rendered %s in %.1f s", figs[-1], time.perf_counter() - t_gif)
     if cfg.plots:
-        t_fig = time.perf_counter()
-        log.info("drawing the figures of trial %d (PNG and PDF)%s", pt, " and the sweep comparisons" if len(rows) > 1 else "")
-        figs += paper_figures_for(result, outdir, pt, trial_map[pt])
-        keys = set().union(*(r["params"].keys() for r in rows))
-        if {"kp", "kv"} <= keys:
-            figs += save(sweep_plots.plot_gain_heatmap(rows, "kp", "kv"), os.path.join(outdir, "sweep_gains"))
-        elif {"kp", "kv_ratio"} <= keys:
-            figs += save(sweep_plots.plot_gain_heatmap(rows, "kp", "kv_ratio"), os.path.join(outdir, "sweep_gains"))
-        if "hierarchy" in keys:
-            figs += save(sweep_plots.plot_hierarchies(rows), os.path.join(outdir, "sweep_hierarchies"))
-        for k in sorted(keys):
-            if k == "stature_scale" or k.startswith("scale_"):
-                figs += save(sweep_plots.plot_scale_curve(rows, k), os.path.join(outdir, f"sweep_{k}"))
-        log.info("drew %d figure file(s) in %.1f s", len(figs), time.perf_counter() - t_fig)
-    from ..io.opensim import write_mot
-
-    k = trial_map[pt]
-    figs.append(write_mot(os.path.join(outdir, f"motion_trial{pt}.mot"), result.time, result.opensim_angles[k],
-                          result.opensim_names, name=f"mdcwarp trial {pt}"))
-    if cfg.animate:
-        from ..dynamics import Dynamics
-        from ..plot.animate import animate_trial, animation_frames
-
-        fps = float(cfg.animate_fps)
-        model = models[trials[pt].model]
-        frames = animation_frames(result, k, fps)
-        t_gif = time.perf_counter()
-        log.info("rendering the stick-figure GIF of trial %d (%d frames at %g fps)", pt, len(frames), fps)
-        segments = Dynamics(model, trials=len(frames), dtype="float64", device="cpu").segment_positions(
-            result.q[k, frames].astype(np.float64))
-        figs.append(animate_trial(result, frames, segments, model.segment_parent,
-                                  os.path.join(outdir, f"motion_trial{pt}.gif"), k, fps))
-        log.info("rendered %s in %.1f s", figs[-1], time.perf_counter() - t_gif)
+        stages["figures"] = time.perf_counter() - t_fig
+        log.info("drew %d figure file(s) in %.1f s", sum(not f.endswith(".mot") for f in figs), stages["figures"])
     ok = sum(r["status"] == "ok" for r in rows)
     recovered = sum(r["status"] == "recovered" for r in rows)
     diverged = sum(r["status"] == "diverged" for r in rows)
@@ -448,23 +437,12 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
         log.warning("%d trial(s) re-seated after diverging and %d frozen (their metrics exclude the flagged frames: "
                     "summary.json frames_flagged, results frame_flag)", recovered, diverged)
     log.info("%d/%d trial(s) ok; %.1f s wall for %d trial(s) (%.3g s per trial-step, compile %.1f s)", ok, len(rows),
-             result.info["wall_time"], len(rows), result.info["seconds_per_trial_step"], result.info["compile_time"])
+             info["wall_time"], len(rows), info["seconds_per_trial_step"], info["compile_time"])
     if best is not None:
         log.info("best trial %d %s: RMS controlled-marker error after 0.5 s %.4f mm (%s)", best["trial"], best["params"],
                  best["rms_controlled_mm"], {k: round(v, 4) for k, v in best.items() if k.startswith("rms_level")})
-    _write_summary(os.path.join(outdir, "summary.json"), summary)  # last: its presence marks the job complete
+    stages["compile"], stages["simulation"] = info["compile_time"], info["wall_time"]
+    summary["stages_s"] = stages
+    write_summary(os.path.join(outdir, "summary.json"), summary)  # last: its presence marks the job complete
     log.info("wrote %s, summary.json and %d figure/motion file(s) in %s", path, len(figs), outdir)
     return summary
-
-
-def _write_summary(path: str, summary: dict) -> None:
-    """``summary.json``, written under a temporary name and renamed (gather counts a job whose
-    summary exists: it is the last file the job writes)."""
-    tmp = path + ".partial"
-    try:
-        with open(tmp, "w") as f:
-            json.dump(strict_json(summary), f, indent=1, allow_nan=False)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)

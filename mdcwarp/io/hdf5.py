@@ -22,8 +22,10 @@ from ..result import Result, frame_metrics
 
 __all__ = ["SCHEMA_VERSION", "write_result", "read_result", "read_trials", "VARIABLES", "FRAME_VARIABLES", "ResultWriter"]
 
-SCHEMA_VERSION = "3.0"
-"""3.0: ``task_rank`` (was ``rank``, which xarray's ``Dataset.rank`` method shadows), ``hierarchy``
+SCHEMA_VERSION = "3.1"
+"""3.1: ``trial_rate`` and ``trial_frames`` (trials of several recordings in one file, each with its
+own length: frames past ``trial_frames`` are padding, NaN); where the rates differ, ``time`` is the
+frame number and ``trial_time`` each trial's seconds; 3.0: ``task_rank`` (was ``rank``, which xarray's ``Dataset.rank`` method shadows), ``hierarchy``
 spelt as in summary.json (``{A,B}>{C}``); 2.0: q over ``qpos`` (quaternions for ball joints),
 ``angles`` over ``coordinate``; 1.0 had q over ``dof``."""
 
@@ -59,6 +61,9 @@ VARIABLES = {
                    "2: diverged (tripped, missed or frozen); metrics exclude frames not 0"),
     "reseats": (("trial",), "1", "times the trial diverged and was re-seated on the markers"),
     "controlled_level": (("trial", "marker"), "1", "priority level of each marker (0: not controlled)"),
+    "trial_rate": (("trial",), "Hz", "capture rate of the trial's recording"),
+    "trial_frames": (("trial",), "1", "frames of the trial's own recording; the frames after them are padding (NaN)"),
+    "trial_time": (("trial", "time"), "s", "time of each frame of the trial (written where the trials' rates differ)"),
 }
 
 
@@ -162,6 +167,17 @@ class ResultWriter:
         dims, units, desc = VARIABLES["controlled_level"]
         ds = f.create_dataset("controlled_level", data=np.asarray(result.controlled, np.int32))
         self._describe(ds, dims, units, desc)
+        T, F = len(result.status), f["time"].shape[0]
+        per_trial = {"trial_rate": None if result.rate is None else np.asarray(result.rate, np.float64),
+                     "trial_frames": np.array([result.trial_frames(t) for t in range(T)], np.int64)}
+        for name, a in per_trial.items():
+            if a is not None:
+                self._describe(f.create_dataset(name, data=a), *VARIABLES[name])
+        if not result.one_rate:  # each trial's own seconds; the shared axis counts frames
+            f["time"].attrs["units"] = "1"
+            f["time"].attrs["long_name"] = "frame number (the trials' capture rates differ: trial_time holds each trial's time)"
+            tt = np.stack([np.where(np.arange(F) < result.trial_frames(t), result.trial_time(t), np.nan) for t in range(T)])
+            self._describe(f.create_dataset("trial_time", data=tt), *VARIABLES["trial_time"])
         st = f.create_dataset("status", data=np.array(result.status, dtype=object), dtype=str_t)
         st.dims[0].attach_scale(f["trial"])
         st.attrs["long_name"] = "trial outcome (ok / recovered: re-seated at least once / diverged: frozen)"
@@ -245,7 +261,8 @@ def read_trials(path: str, trial_objs, index):
         get = {k: (f[_ds(k)][idx] if _ds(k) in f else None) for k in FRAME_VARIABLES + ("q_true", "angles_true")}
         dec = lambda a: [x.decode() if isinstance(x, bytes) else x for x in a]  # noqa: E731
         names = {k: dec(f[k][()]) if k in f else [] for k in ("qpos", "coordinate", "opensim_coordinate")}
-        return Result(time=f["time"][()], status=dec(f["status"][idx]), controlled=f["controlled_level"][idx],
+        per_trial = {k: (f[v][idx] if v in f else None) for k, v in (("rate", "trial_rate"), ("frames", "trial_frames"))}
+        return Result(time=f["time"][()], status=dec(f["status"][idx]), controlled=f["controlled_level"][idx], **per_trial,
                       dof_names=dec(f["dof"][()]), marker_names=dec(f["marker"][()]), trials=list(trial_objs),
                       info={k[5:]: f.attrs[k] for k in f.attrs if k.startswith("info_")}, q_names=names["qpos"],
                       coord_names=names["coordinate"], opensim_names=names["opensim_coordinate"], **get)

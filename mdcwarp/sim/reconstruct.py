@@ -291,7 +291,8 @@ class Reconstruction:
                       dof_names=list(m0.dof_names), marker_names=list(m0.marker_names), trials=self.trials,
                       q_true=q_true, info=info, q_names=list(m0.q_names), coord_names=list(m0.coord_names),
                       opensim_names=list(self.opensim_names), frame_flag=self.frame_flag.copy(),
-                      reseats=self.reseats.copy(),
+                      reseats=self.reseats.copy(), rate=np.full(self.T, float(self.data[0].rate)),
+                      frames=np.array([self.data[tr.data].nframes for tr in self.trials]),
                       angles_true=None if q_true is None else m0.coordinates(q_true), **out, **derived)
 
     def run_until(self, stop: int) -> None:
