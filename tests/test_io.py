@@ -162,3 +162,33 @@ def test_streamed_summary_equals_in_memory_summary(result, tmp_path):
                 assert rb[k] == pytest.approx(ra[k], rel=1e-5), k
             elif k == "joint_rms":
                 assert rb[k] == pytest.approx(ra[k], rel=1e-4, abs=1e-6)
+
+
+def test_parallel_chunk_compression_reads_back_as_hdf5_writes_it(tmp_path):
+    """Chunks deflated on a thread pool and written raw (ResultWriter threads > 1) hold the same
+    values as HDF5's own filters write (threads = 1): floats with NaN, integers, a last chunk
+    shorter than the chunk, and a streamed write of two chunks."""
+    from mdcwarp.io.hdf5 import ResultWriter
+
+    rng = np.random.default_rng(3)
+    T, F, M = 3, 300, 5  # chunks of 256 frames: the second one is partial
+    names = {"qpos": [f"q{i}" for i in range(4)], "dof": ["a", "b", "c"], "coordinate": ["a", "b", "c"],
+             "opensim_coordinate": ["x"]}
+    arrays = {"q": rng.normal(size=(T, F, 4)).cumsum(1).astype(np.float32),
+              "marker_tracked": rng.normal(size=(T, F, M, 3)).astype(np.float32),
+              "rank": rng.integers(0, 9, (T, F)).astype(np.int32),
+              "frame_flag": rng.integers(0, 3, (T, F)).astype(np.uint8)}
+    arrays["marker_tracked"][1, 100:280] = np.nan
+    out = {}
+    for threads, pieces in ((1, [(0, F)]), (2, [(0, F)]), (3, [(0, 256), (256, F)])):
+        path = tmp_path / f"w{threads}.h5"
+        w = ResultWriter(path, T, np.arange(F) / 60.0, names, [f"m{i}" for i in range(M)], 1, threads=threads)
+        for f0, f1 in pieces:
+            w.write(f0, f1, {k: v[:, f0:f1] for k, v in arrays.items()})
+        w.f.close()
+        with h5py.File(w.tmp, "r") as f:
+            out[threads] = {k: f[k][()] for k in ("q", "marker_tracked", "task_rank", "frame_flag")}
+    for threads in (2, 3):
+        for k, v in out[1].items():
+            np.testing.assert_array_equal(out[threads][k], v, err_msg=f"{k}, {threads} threads")
+    np.testing.assert_array_equal(out[1]["q"], arrays["q"])

@@ -11,6 +11,7 @@ import json
 import logging
 import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
@@ -308,14 +309,20 @@ def _solver_for(cfg: TrackConf, b: Batch, k: int, nbatches: int):
 def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | None = None) -> dict:
     """Run the configured reconstruction (all sweep points, and the recordings of one marker set
     and rate, as one batch), write ``results.h5``, ``summary.json`` and the figures into ``outdir``."""
+    cfg = job_config(cfg)
+    os.makedirs(outdir, exist_ok=True)
+    with ThreadPoolExecutor(1, thread_name_prefix="mdcwarp-write") as background:
+        return _run_track(cfg, outdir, config_yaml, overrides, background)
+
+
+def _run_track(cfg: TrackConf, outdir: str, config_yaml: str, overrides, background: ThreadPoolExecutor) -> dict:
     from ..io.hdf5 import ResultWriter, read_trials, write_result
     from ..plot import sweeps as sweep_plots
     from ..plot.figures import save
     from ..result import merge_results
 
-    cfg = job_config(cfg)
-    os.makedirs(outdir, exist_ok=True)
     stages, t_stage = {}, time.perf_counter()
+    writing = None
     batches = build_batches(cfg)
     trials = [tr for b in batches for tr in b.trials]
     labels = list(dict.fromkeys(lb for b in batches for lb in b.labels))
@@ -366,9 +373,14 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
             rec = None  # its device memory goes before the next batch's
         result = merge_results(results)
         info = result.info
-        t_stage = time.perf_counter()
-        write_result(path, result, config_yaml, attrs=attrs)
-        stages["write"] = time.perf_counter() - t_stage
+
+        def write() -> float:
+            t0 = time.perf_counter()
+            write_result(path, result, config_yaml, attrs=attrs)
+            return time.perf_counter() - t0
+
+        # the file is compressed on other threads (zlib runs without the GIL) while the figures draw
+        writing = background.submit(write)
         summary = summarize(result)
     rows = summary["trials"]
     best = best_trial(rows)
@@ -441,6 +453,8 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
     if best is not None:
         log.info("best trial %d %s: RMS controlled-marker error after 0.5 s %.4f mm (%s)", best["trial"], best["params"],
                  best["rms_controlled_mm"], {k: round(v, 4) for k, v in best.items() if k.startswith("rms_level")})
+    if writing is not None:
+        stages["write"] = writing.result()  # raises what the writer raised
     stages["compile"], stages["simulation"] = info["compile_time"], info["wall_time"]
     summary["stages_s"] = stages
     write_summary(os.path.join(outdir, "summary.json"), summary)  # last: its presence marks the job complete

@@ -13,12 +13,15 @@ crash never leaves a truncated file under the final name.
 from __future__ import annotations
 
 import os
+import zlib
+from concurrent.futures import ThreadPoolExecutor
 from importlib import metadata
 
 import h5py
 import numpy as np
 
 from ..result import Result, frame_metrics
+from ..sim.settings import available_cores
 
 __all__ = ["SCHEMA_VERSION", "write_result", "read_result", "read_trials", "VARIABLES", "FRAME_VARIABLES", "ResultWriter"]
 
@@ -35,6 +38,19 @@ DATASET_NAMES = {"rank": "task_rank"}
 
 def _ds(name: str) -> str:
     return DATASET_NAMES.get(name, name)
+
+
+GZIP_LEVEL = 4
+"""Deflate level of the frame variables (h5py's default)."""
+
+
+def _shuffled_deflate(block: np.ndarray) -> bytes:
+    """One chunk through HDF5's shuffle then deflate filters, as the library would apply them:
+    the bytes of every element grouped by significance, then zlib (which runs without the GIL)."""
+    b = np.ascontiguousarray(block)
+    size = b.dtype.itemsize
+    raw = b.view(np.uint8).reshape(-1, size).T.tobytes() if size > 1 else b.tobytes()
+    return zlib.compress(raw, GZIP_LEVEL)
 
 # name: (dims, units, description)
 VARIABLES = {
@@ -92,11 +108,14 @@ class ResultWriter:
     """
 
     def __init__(self, path: str, trials: int, time, names: dict, marker_names, n_levels: int, dtype=np.float32,
-                 compression: str = "gzip", chunk_frames: int = 256):
+                 compression: str = "gzip", chunk_frames: int = 256, threads: int | None = None):
         """``names``: {"qpos": q names, "dof": DoF names, "coordinate": angle names,
         "opensim_coordinate": OpenSim's names} (``Model``'s q_names, dof_names, coord_names, and
-        ``model.opensim_coordinates.opensim_angles``'s names)."""
+        ``model.opensim_coordinates.opensim_angles``'s names). ``threads``: chunks compressed in
+        parallel (default: the cores available; 1: by HDF5 itself); the file's bytes are the same."""
         self.path = os.fspath(path)
+        self.compression = compression
+        self.threads = available_cores() if threads is None else max(1, int(threads))
         self.tmp = f"{self.path}.partial"
         T, F, M, L = int(trials), len(time), len(marker_names), max(int(n_levels), 1)
         self.f = h5py.File(self.tmp, "w")
@@ -131,6 +150,7 @@ class ResultWriter:
             dt = {"rank": np.int32, "frame_flag": np.uint8}.get(name, fdt)
             chunks = (1, min(F, chunk_frames)) + shape[2:]
             ds = f.create_dataset(_ds(name), shape=shape, dtype=dt, chunks=chunks, compression=compression,
+                                  compression_opts=GZIP_LEVEL if compression == "gzip" else None,
                                   shuffle=compression is not None,  # bytes grouped by significance before gzip
                                   fillvalue=0 if integer else np.nan)
             self._describe(ds, dims, units, desc)
@@ -149,7 +169,29 @@ class ResultWriter:
             arrays.update(frame_metrics(arrays["marker_tracked"], arrays["marker_goal"], arrays["dq"]))
         for name in FRAME_VARIABLES:
             if name in arrays and arrays[name] is not None:
-                self.f[_ds(name)][:, f0:f1] = arrays[name]
+                self._write_frames(self.f[_ds(name)], f0, f1, arrays[name])
+
+    def _write_frames(self, ds, f0: int, f1: int, a) -> None:
+        """Frames [f0, f1) of ``ds``; whole chunks are compressed by a pool of threads and written
+        as raw chunks (HDF5 would deflate them one by one on this thread)."""
+        cf, F = ds.chunks[1], ds.shape[1]
+        whole = f0 % cf == 0 and (f1 % cf == 0 or f1 == F)
+        if self.compression != "gzip" or self.threads == 1 or not whole:
+            ds[:, f0:f1] = a
+            return
+        a = np.asarray(a, ds.dtype)
+        offsets, blocks = [], []
+        for t in range(a.shape[0]):
+            for j in range(0, f1 - f0, cf):
+                block = a[t:t + 1, j:j + cf]
+                if block.shape[1] < cf:  # the last chunk is stored whole: pad past the dataset's end
+                    pad = np.full((1, cf - block.shape[1]) + block.shape[2:], ds.fillvalue, ds.dtype)
+                    block = np.concatenate([block, pad], axis=1)
+                offsets.append((t, f0 + j) + (0,) * (a.ndim - 2))
+                blocks.append(block)
+        with ThreadPoolExecutor(min(self.threads, len(blocks))) as pool:
+            for offset, data in zip(offsets, pool.map(_shuffled_deflate, blocks)):
+                ds.id.write_direct_chunk(offset, data)
 
     def close(self, result, config_yaml: str = "", attrs: dict | None = None) -> str:
         """Per-trial variables (status, parameters, hierarchy, controlled levels, q_true) and root
