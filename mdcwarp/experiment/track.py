@@ -350,7 +350,7 @@ def _run_track(cfg: TrackConf, outdir: str, config_yaml: str, overrides, backgro
         names = {"qpos": m0.q_names, "dof": m0.dof_names, "coordinate": m0.coord_names,
                  "opensim_coordinate": rec.opensim_names}
         writer = ResultWriter(path, rec.T, np.arange(rec.nframes) / data[0].rate, names, m0.marker_names, rec.L,
-                              rec.dtype)
+                              rec.dtype, threads=cfg.solver.threads)
         try:
             meta = rec.run(progress=True, sink=writer.write, keep=False)
             t_stage = time.perf_counter()
@@ -376,7 +376,7 @@ def _run_track(cfg: TrackConf, outdir: str, config_yaml: str, overrides, backgro
 
         def write() -> float:
             t0 = time.perf_counter()
-            write_result(path, result, config_yaml, attrs=attrs)
+            write_result(path, result, config_yaml, attrs=attrs, threads=cfg.solver.threads)
             return time.perf_counter() - t0
 
         # the file is compressed on other threads (zlib runs without the GIL) while the figures draw

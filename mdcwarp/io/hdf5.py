@@ -263,13 +263,15 @@ class ResultWriter:
                 os.remove(self.tmp)
 
 
-def write_result(path: str, result, config_yaml: str = "", attrs: dict | None = None, compression: str = "gzip") -> str:
-    """Write a :class:`mdcwarp.result.Result` held in memory to ``path`` (atomically). Returns the path."""
+def write_result(path: str, result, config_yaml: str = "", attrs: dict | None = None, compression: str = "gzip",
+                 threads: int | None = None) -> str:
+    """Write a :class:`mdcwarp.result.Result` held in memory to ``path`` (atomically), compressing on
+    ``threads`` threads (default: every available core). Returns the path."""
     T, F, _ = result.q.shape
     names = {"qpos": result.q_names, "dof": result.dof_names, "coordinate": result.coord_names,
              "opensim_coordinate": result.opensim_names}
     w = ResultWriter(path, T, result.time, names, result.marker_names, result.level_error.shape[2], result.q.dtype,
-                     compression)
+                     compression, threads=threads)
     try:
         w.write(0, F, {k: getattr(result, k) for k in FRAME_VARIABLES})
         return w.close(result, config_yaml, attrs)
