@@ -23,7 +23,7 @@ from ..fit.scaling import fit_subject, register_markers, scaled_copy
 from ..fit.synthetic import range_of_motion, tai_chi
 from ..model.human import Model, build_human
 from ..sim.reconstruct import Reconstruction
-from ..sim.settings import SimSettings, Trial
+from ..sim.settings import SimSettings, Trial, available_cores
 from .config import DataConf, ModelConf, SolverConf, TrackConf
 from .recordings import Recording, recordings_from_config
 from .summary import (
@@ -374,12 +374,16 @@ def _run_track(cfg: TrackConf, outdir: str, config_yaml: str, overrides, backgro
         result = merge_results(results)
         info = result.info
 
+        # the file is compressed on other threads (zlib runs without the GIL) while the figures draw
+        # on this one: the cores less the one drawing
+        cores = cfg.solver.threads or available_cores()
+        write_threads = max(1, cores - 1) if cfg.plots else cores
+
         def write() -> float:
             t0 = time.perf_counter()
-            write_result(path, result, config_yaml, attrs=attrs, threads=cfg.solver.threads)
+            write_result(path, result, config_yaml, attrs=attrs, threads=write_threads)
             return time.perf_counter() - t0
 
-        # the file is compressed on other threads (zlib runs without the GIL) while the figures draw
         writing = background.submit(write)
         summary = summarize(result)
     rows = summary["trials"]
