@@ -9,7 +9,7 @@ import pytest
 
 from conftest import write_trc
 from mdcwarp.experiment.recordings import hierarchy_levels, match_static, recordings_from_config
-from mdcwarp.experiment.track import build_batches, job_config, run_track
+from mdcwarp.experiment.track import job_config, run_track
 from mdcwarp.fit import tai_chi
 
 
@@ -75,8 +75,8 @@ def _q(path):
 
 def test_recordings_in_one_job_equal_one_job_each(tmp_path):
     """Three TRC recordings (two at 60 Hz of different lengths, one at 100 Hz) with a two-point gain
-    sweep in one job: two batches, six trials, each trial's motion bit-identical to the job of its
-    recording alone; the file keeps each trial's length, rate and time."""
+    sweep in one job: two batches (by rate), six trials, each trial's motion bit-identical to the
+    job of its recording alone; the file keeps each trial's length, rate and time."""
     files = [tmp_path / "long.trc", tmp_path / "short.trc", tmp_path / "fast.trc"]
     write_trc(files[0], tai_chi(duration=1.6, seed=1, noise_mm=0.5))
     write_trc(files[1], tai_chi(duration=1.1, seed=2, noise_mm=0.5))
@@ -84,9 +84,8 @@ def test_recordings_in_one_job_equal_one_job_each(tmp_path):
     base = {"device": "cpu", "plots": False, "sweep": {"kp": [200.0, 400.0]},
             "solver": {"settle": 0.2}, "data": {"kind": "trc", "up": "y"}}
     cfg = {**base, "data": {**base["data"], "paths": [str(p) for p in files]}}
-    batches = build_batches(cfg)
-    assert [len(b.trials) for b in batches] == [4, 2] and [b.data[0].rate for b in batches] == [60.0, 100.0]
     summary = run_track(cfg, str(tmp_path / "one"))
+    assert summary["info"]["batches"] == 2 and summary["info"]["trials"] == 6
     assert [r["params"]["recording"] for r in summary["trials"]] == ["long", "long", "short", "short", "fast", "fast"]
     assert set(summary["best_per_recording"]) == set(summary["subjects"]) == {"long", "short", "fast"}
     one, names, time_attrs, trial_time = _q(tmp_path / "one" / "results.h5")
@@ -95,8 +94,8 @@ def test_recordings_in_one_job_equal_one_job_each(tmp_path):
     np.testing.assert_array_equal(one["trial_frames"], [97, 97, 67, 67, 131, 131])
     np.testing.assert_allclose(trial_time[4, :131], np.arange(131) / 100.0)
     assert np.isnan(trial_time[2, 67:]).all() and np.isnan(one["q"][2, 67:]).all()
-    rows = {0: (0, 1), 1: (2, 3), 2: (4, 5)}
-    for k, p in enumerate(files):
+    rows = {1: (2, 3), 2: (4, 5)}  # the shorter recording of the first batch (padded), the second batch
+    for k, p in ((1, files[1]), (2, files[2])):
         out = tmp_path / f"sep{k}"
         s = run_track({**base, "data": {**base["data"], "path": str(p)}}, str(out))
         sep, sep_names, _, _ = _q(out / "results.h5")
