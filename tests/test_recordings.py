@@ -11,6 +11,7 @@ from conftest import write_trc
 from mdcwarp.experiment.recordings import hierarchy_levels, match_static, recordings_from_config
 from mdcwarp.experiment.track import job_config, run_track
 from mdcwarp.fit import tai_chi
+from mdcwarp.io import gather
 
 
 def _touch(folder, *names):
@@ -106,6 +107,9 @@ def test_recordings_in_one_job_equal_one_job_each(tmp_path):
             assert np.isnan(one["q"][t, n:]).all()
         assert [r["rms_controlled_mm"] for r in s["trials"]] == \
             [summary["trials"][t]["rms_controlled_mm"] for t in rows[k]]
+    rows, _ = gather(str(tmp_path / "one"))  # each trial's metrics over its own time, as the summary's
+    np.testing.assert_allclose([r["rms_controlled_mm"] for r in rows],
+                               [r["rms_controlled_mm"] for r in summary["trials"]], rtol=1e-6)
     xr = pytest.importorskip("xarray")
     with xr.open_dataset(tmp_path / "one" / "results.h5", engine="h5netcdf") as ds:
         assert ds["trial_time"].dims == ("trial", "time") and ds["q"].sizes["trial"] == 6

@@ -48,10 +48,14 @@ def find_results(root: str) -> tuple[list[Path], list[Path]]:
 def _rows(path: Path, t0: float) -> list[dict]:
     with h5py.File(path, "r") as f:
         time = f["time"][()]
-        sel = time >= t0
-        err = f["marker_error"][()][:, sel]  # (T, F', M)
+        T = f["status"].shape[0]
+        # each trial's own time where the rates differ (schema 3.1), else the shared axis
+        tt = f["trial_time"][()] if "trial_time" in f else np.broadcast_to(time, (T, len(time)))
+        with np.errstate(invalid="ignore"):
+            late = tt >= t0  # (T, F); padding (NaN time) is never late
+        err = np.where(late[:, :, None], f["marker_error"][()], np.nan)  # (T, F, M)
         if "frame_flag" in f:  # frames a trial was not tracked (re-seated or diverged) are left out
-            err = np.where(f["frame_flag"][()][:, sel, None] == 0, err, np.nan)
+            err = np.where(f["frame_flag"][()][:, :, None] == 0, err, np.nan)
         reseats = f["reseats"][()] if "reseats" in f else np.zeros(err.shape[0], np.int32)
         lev = f["controlled_level"][()]
         status = [s.decode() if isinstance(s, bytes) else s for s in f["status"][()]]
@@ -68,9 +72,9 @@ def _rows(path: Path, t0: float) -> list[dict]:
                     job_params[k.lstrip("+~")] = v
         q_err = None  # joint error: over the angles (schema 2) or, in files of schema 1, over q
         if "angles_true" in f and "angles" in f:
-            q_err = f["angles"][()][:, sel] - f["angles_true"][()][:, sel]
+            q_err = np.where(late[:, :, None], f["angles"][()] - f["angles_true"][()], np.nan)
         elif "q_true" in f and str(f.attrs.get("schema_version", "1.0")).startswith("1."):
-            q_err = f["q"][()][:, sel] - f["q_true"][()][:, sel]
+            q_err = np.where(late[:, :, None], f["q"][()] - f["q_true"][()], np.nan)
         rows = []
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -85,8 +89,8 @@ def _rows(path: Path, t0: float) -> list[dict]:
                     r[f"rms_level{k}_mm"] = float(1e3 * np.sqrt(np.nanmean(rms_m[t, lev[t] == k] ** 2)))
                 r["rms_controlled_mm"] = float(1e3 * np.sqrt(np.nanmean(rms_m[t, lev[t] > 0] ** 2)))
                 r["rms_all_mm"] = float(1e3 * np.sqrt(np.nanmean(rms_m[t] ** 2)))
-                ctrl = err[t][:, lev[t] > 0]  # empty for a trial shorter than t0
-                r["max_controlled_mm"] = float(1e3 * np.nanmax(ctrl)) if ctrl.size else np.nan
+                ctrl = err[t][:, lev[t] > 0]  # all NaN for a trial shorter than t0
+                r["max_controlled_mm"] = float(1e3 * np.nanmax(ctrl)) if np.isfinite(ctrl).any() else np.nan
                 if q_err is not None:
                     r["joint_rms_rad"] = float(np.sqrt(np.nanmean(q_err[t] ** 2)))
                 r["reseats"] = int(reseats[t])
