@@ -97,7 +97,13 @@ def hierarchy_levels(markers) -> list[list[str]]:
 def _labels(paths: list[str]) -> list[str]:
     """Short names of the recordings: the file stems, with their folder where stems repeat."""
     stems = [Path(p).stem for p in paths]
-    return [f"{Path(p).parent.name}/{s}" if stems.count(s) > 1 else s for p, s in zip(paths, stems)]
+    labels = [f"{Path(p).parent.name}/{s}" if stems.count(s) > 1 else s for p, s in zip(paths, stems)]
+    seen: dict[str, int] = {}
+    for i, lb in enumerate(labels):  # the same file listed twice: numbered
+        seen[lb] = seen.get(lb, 0) + 1
+        if seen[lb] > 1:
+            labels[i] = f"{lb}#{seen[lb]}"
+    return labels
 
 
 def recordings_from_config(cfg: TrackConf) -> list[Recording]:

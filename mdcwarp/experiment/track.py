@@ -306,6 +306,62 @@ def _solver_for(cfg: TrackConf, b: Batch, k: int, nbatches: int):
     return rec
 
 
+def _figures_and_motions(cfg: TrackConf, outdir: str, result, path: str, batches: list, per_recording: dict,
+                         several: bool, ntrials: int) -> list[str]:
+    """The paper's figures, the sweep comparisons and the ``.mot`` of each recording's best trial
+    (``plot_trial`` where none is ok, or the only trial); ``result`` None: read back from ``path``."""
+    from ..io.hdf5 import read_trials
+    from ..io.opensim import write_mot
+    from ..plot import sweeps as sweep_plots
+    from ..plot.figures import save
+
+    trials = [tr for b in batches for tr in b.trials]
+    batch_of = [b for b in batches for _ in b.trials]  # each trial's batch (its model variants)
+    figs = []
+    for lb, rs in per_recording.items():  # the figures of each recording's best trial
+        b_r = best_trial(rs)
+        pt = (int(cfg.plot_trial) if not several else rs[0]["trial"]) if b_r is None or ntrials == 1 else b_r["trial"]
+        if result is None:  # streamed: the figures read their trial back from the file
+            shown, k = read_trials(path, [trials[pt]], [pt]), 0
+        elif several:
+            shown, k = result.subset([pt]), 0
+        else:
+            shown, k = result, pt
+        tag = f"_{lb.replace('/', '_')}" if several else ""
+        if cfg.plots:
+            log.info("drawing the figures of trial %d%s (PNG and PDF)%s", pt, f" ({lb})" if several else "",
+                     " and the sweep comparisons" if len(rs) > 1 else "")
+            figs += paper_figures_for(shown, outdir, pt, k)
+            keys = set().union(*(r["params"].keys() for r in rs))
+            if {"kp", "kv"} <= keys:
+                figs += save(sweep_plots.plot_gain_heatmap(rs, "kp", "kv"), os.path.join(outdir, f"sweep_gains{tag}"))
+            elif {"kp", "kv_ratio"} <= keys:
+                figs += save(sweep_plots.plot_gain_heatmap(rs, "kp", "kv_ratio"), os.path.join(outdir, f"sweep_gains{tag}"))
+            if "hierarchy" in keys:
+                figs += save(sweep_plots.plot_hierarchies(rs), os.path.join(outdir, f"sweep_hierarchies{tag}"))
+            for key in sorted(keys):
+                if key == "stature_scale" or key.startswith("scale_"):
+                    figs += save(sweep_plots.plot_scale_curve(rs, key), os.path.join(outdir, f"sweep_{key}{tag}"))
+        own = shown.trial_frames(k)
+        figs.append(write_mot(os.path.join(outdir, f"motion_trial{pt}.mot"), shown.time[:own], shown.opensim_angles[k, :own],
+                              shown.opensim_names, name=f"mdcwarp trial {pt}" + (f" ({lb})" if several else "")))
+        if cfg.animate:
+            from ..dynamics import Dynamics
+            from ..plot.animate import animate_trial, animation_frames
+
+            fps = float(cfg.animate_fps)
+            model = batch_of[pt].models[trials[pt].model]
+            frames = animation_frames(shown, k, fps)
+            t_gif = time.perf_counter()
+            log.info("rendering the stick-figure GIF of trial %d (%d frames at %g fps)", pt, len(frames), fps)
+            segments = Dynamics(model, trials=len(frames), dtype="float64", device="cpu").segment_positions(
+                shown.q[k, frames].astype(np.float64))
+            figs.append(animate_trial(shown, frames, segments, model.segment_parent,
+                                      os.path.join(outdir, f"motion_trial{pt}.gif"), k, fps))
+            log.info("rendered %s in %.1f s", figs[-1], time.perf_counter() - t_gif)
+    return figs
+
+
 def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | None = None) -> dict:
     """Run the configured reconstruction (all sweep points, and the recordings of one marker set
     and rate, as one batch), write ``results.h5``, ``summary.json`` and the figures into ``outdir``."""
@@ -316,15 +372,12 @@ def run_track(cfg, outdir: str, config_yaml: str = "", overrides: list[str] | No
 
 
 def _run_track(cfg: TrackConf, outdir: str, config_yaml: str, overrides, background: ThreadPoolExecutor) -> dict:
-    from ..io.hdf5 import ResultWriter, read_trials, write_result
-    from ..plot import sweeps as sweep_plots
-    from ..plot.figures import save
+    from ..io.hdf5 import ResultWriter, write_result
     from ..result import merge_results
 
     stages, t_stage = {}, time.perf_counter()
     writing = None
     batches = build_batches(cfg)
-    trials = [tr for b in batches for tr in b.trials]
     labels = list(dict.fromkeys(lb for b in batches for lb in b.labels))
     several = len(labels) > 1
     subjects = {lb: rec for b in batches for lb, rec in zip(b.labels, b.subjects) if rec}
@@ -398,51 +451,8 @@ def _run_track(cfg: TrackConf, outdir: str, config_yaml: str, overrides, backgro
         summary["subject"] = next(iter(subjects.values()))
     summary["units"] = SUMMARY_UNITS
     summary["metrics_start_s"] = METRICS_START
-    figs = []
     t_fig = time.perf_counter()
-    for lb, rs in per_recording.items():  # the figures of each recording's best trial
-        b_r = best_trial(rs)
-        pt = (int(cfg.plot_trial) if not several else rs[0]["trial"]) if b_r is None or len(rows) == 1 else b_r["trial"]
-        if result is None:  # streamed: the figures read their trial back from the file
-            shown, k = read_trials(path, [trials[pt]], [pt]), 0
-        elif several:
-            shown, k = result.subset([pt]), 0
-        else:
-            shown, k = result, pt
-        tag = f"_{lb.replace('/', '_')}" if several else ""
-        if cfg.plots:
-            log.info("drawing the figures of trial %d%s (PNG and PDF)%s", pt, f" ({lb})" if several else "",
-                     " and the sweep comparisons" if len(rs) > 1 else "")
-            figs += paper_figures_for(shown, outdir, pt, k)
-            keys = set().union(*(r["params"].keys() for r in rs))
-            if {"kp", "kv"} <= keys:
-                figs += save(sweep_plots.plot_gain_heatmap(rs, "kp", "kv"), os.path.join(outdir, f"sweep_gains{tag}"))
-            elif {"kp", "kv_ratio"} <= keys:
-                figs += save(sweep_plots.plot_gain_heatmap(rs, "kp", "kv_ratio"), os.path.join(outdir, f"sweep_gains{tag}"))
-            if "hierarchy" in keys:
-                figs += save(sweep_plots.plot_hierarchies(rs), os.path.join(outdir, f"sweep_hierarchies{tag}"))
-            for key in sorted(keys):
-                if key == "stature_scale" or key.startswith("scale_"):
-                    figs += save(sweep_plots.plot_scale_curve(rs, key), os.path.join(outdir, f"sweep_{key}{tag}"))
-        from ..io.opensim import write_mot
-
-        own = shown.trial_frames(k)
-        figs.append(write_mot(os.path.join(outdir, f"motion_trial{pt}.mot"), shown.time[:own], shown.opensim_angles[k, :own],
-                              shown.opensim_names, name=f"mdcwarp trial {pt}" + (f" ({lb})" if several else "")))
-        if cfg.animate:
-            from ..dynamics import Dynamics
-            from ..plot.animate import animate_trial, animation_frames
-
-            fps = float(cfg.animate_fps)
-            model = next(b for b in batches if trials[pt] in b.trials).models[trials[pt].model]
-            frames = animation_frames(shown, k, fps)
-            t_gif = time.perf_counter()
-            log.info("rendering the stick-figure GIF of trial %d (%d frames at %g fps)", pt, len(frames), fps)
-            segments = Dynamics(model, trials=len(frames), dtype="float64", device="cpu").segment_positions(
-                shown.q[k, frames].astype(np.float64))
-            figs.append(animate_trial(shown, frames, segments, model.segment_parent,
-                                      os.path.join(outdir, f"motion_trial{pt}.gif"), k, fps))
-            log.info("rendered %s in %.1f s", figs[-1], time.perf_counter() - t_gif)
+    figs = _figures_and_motions(cfg, outdir, result, path, batches, per_recording, several, len(rows))
     if cfg.plots:
         stages["figures"] = time.perf_counter() - t_fig
         log.info("drew %d figure file(s) in %.1f s", sum(not f.endswith(".mot") for f in figs), stages["figures"])
