@@ -192,3 +192,32 @@ def test_parallel_chunk_compression_reads_back_as_hdf5_writes_it(tmp_path):
         for k, v in out[1].items():
             np.testing.assert_array_equal(out[threads][k], v, err_msg=f"{k}, {threads} threads")
     np.testing.assert_array_equal(out[1]["q"], arrays["q"])
+
+
+def test_trials_of_one_recording_share_their_goals_and_truth(result, tmp_path):
+    """marker_goal, q_true and angles_true are stored once per distinct trial array (a sweep over
+    one recording repeats them) and read back, by h5py and xarray, exactly as the Result holds
+    them; a trial whose goals differ (here: a gap) keeps its own copy."""
+    import copy
+
+    r = copy.deepcopy(result)
+    r.marker_goal = np.concatenate([r.marker_goal, r.marker_goal[:1]])  # a third trial, its goals with a gap
+    r.marker_goal[2, 10:20] = np.nan
+    for name in ("q", "qd", "torque", "dq", "marker_tracked", "marker_error", "level_error", "level_cond",
+                 "dq_bound", "dq_max", "dq_min", "rank", "angles", "opensim_angles", "frame_flag", "q_true",
+                 "angles_true", "controlled", "reseats", "rate", "frames"):
+        a = getattr(r, name)
+        if a is not None:
+            setattr(r, name, np.concatenate([a, a[:1]]))
+    r.status, r.trials = r.status + r.status[:1], r.trials + r.trials[:1]
+    p = write_result(tmp_path / "shared.h5", r)
+    with h5py.File(p, "r") as f:
+        assert f["marker_goal"].is_virtual and f["shared/marker_goal"].shape[0] == 2  # trials 0 and 1 share one copy
+        assert f["shared/angles_true"].shape[0] == 1 if r.angles_true is not None else True
+        np.testing.assert_array_equal(f["marker_goal"][()], r.marker_goal.astype(np.float32))
+        if r.q_true is not None:
+            np.testing.assert_array_equal(f["q_true"][()], r.q_true.astype(f["q_true"].dtype))
+    xr = pytest.importorskip("xarray")
+    with xr.open_dataset(p, engine="h5netcdf") as ds:
+        assert ds["marker_goal"].dims == ("trial", "time", "marker", "xyz")
+        np.testing.assert_array_equal(ds["marker_goal"].values, r.marker_goal.astype(np.float32))

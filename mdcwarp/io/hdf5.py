@@ -12,6 +12,7 @@ crash never leaves a truncated file under the final name.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import zlib
 from concurrent.futures import ThreadPoolExecutor
@@ -23,12 +24,13 @@ import numpy as np
 from ..result import Result, frame_metrics
 from ..sim.settings import available_cores
 
-__all__ = ["SCHEMA_VERSION", "write_result", "read_result", "read_trials", "VARIABLES", "FRAME_VARIABLES", "ResultWriter"]
+__all__ = ["SCHEMA_VERSION", "SHARED_VARIABLES", "write_result", "read_result", "read_trials", "VARIABLES", "FRAME_VARIABLES", "ResultWriter"]
 
 SCHEMA_VERSION = "3.1"
 """3.1: ``trial_rate`` and ``trial_frames`` (trials of several recordings in one file, each with its
 own length: frames past ``trial_frames`` are padding, NaN); where the rates differ, ``time`` is the
-frame number and ``trial_time`` each trial's seconds; 3.0: ``task_rank`` (was ``rank``, which xarray's ``Dataset.rank`` method shadows), ``hierarchy``
+frame number and ``trial_time`` each trial's seconds; ``marker_goal``, ``q_true``, ``angles_true``
+may be virtual datasets over their distinct trials in the group ``shared`` (``SHARED_VARIABLES``); 3.0: ``task_rank`` (was ``rank``, which xarray's ``Dataset.rank`` method shadows), ``hierarchy``
 spelt as in summary.json (``{A,B}>{C}``); 2.0: q over ``qpos`` (quaternions for ball joints),
 ``angles`` over ``coordinate``; 1.0 had q over ``dof``."""
 
@@ -39,6 +41,11 @@ DATASET_NAMES = {"rank": "task_rank"}
 def _ds(name: str) -> str:
     return DATASET_NAMES.get(name, name)
 
+
+SHARED_VARIABLES = ("marker_goal", "q_true", "angles_true")
+"""Variables that trials of one recording (a sweep) repeat: each distinct trial's array is stored
+once, in the group ``shared``, and the variable itself is a virtual dataset that maps every trial
+onto its copy (h5py, xarray and HDF5 tools read it as an ordinary dataset)."""
 
 GZIP_LEVEL = 4
 """Deflate level of the frame variables (h5py's default)."""
@@ -108,13 +115,16 @@ class ResultWriter:
     """
 
     def __init__(self, path: str, trials: int, time, names: dict, marker_names, n_levels: int, dtype=np.float32,
-                 compression: str = "gzip", chunk_frames: int = 256, threads: int | None = None):
+                 compression: str = "gzip", chunk_frames: int = 256, threads: int | None = None, shared=()):
         """``names``: {"qpos": q names, "dof": DoF names, "coordinate": angle names,
         "opensim_coordinate": OpenSim's names} (``Model``'s q_names, dof_names, coord_names, and
         ``model.opensim_coordinates.opensim_angles``'s names). ``threads``: chunks compressed in
-        parallel (default: the cores available; 1: by HDF5 itself); the file's bytes are the same."""
+        parallel (default: the cores available; 1: by HDF5 itself); the file's bytes are the same.
+        ``shared``: frame variables written whole by :meth:`write_shared` instead of chunk by chunk."""
         self.path = os.fspath(path)
         self.compression = compression
+        self.shared = set(shared)
+        self.chunk_frames = int(chunk_frames)
         self.threads = available_cores() if threads is None else max(1, int(threads))
         self.tmp = f"{self.path}.partial"
         T, F, M, L = int(trials), len(time), len(marker_names), max(int(n_levels), 1)
@@ -144,6 +154,8 @@ class ResultWriter:
         fdt = np.float32 if np.dtype(dtype) == np.float32 else np.float64
         self.float_type = fdt
         for name in FRAME_VARIABLES:
+            if name in self.shared:
+                continue
             dims, units, desc = VARIABLES[name]
             shape = tuple(sizes[d] for d in dims)
             integer = name in ("rank", "frame_flag")
@@ -168,8 +180,32 @@ class ResultWriter:
         if "marker_error" not in arrays and {"marker_tracked", "marker_goal", "dq"} <= arrays.keys():
             arrays.update(frame_metrics(arrays["marker_tracked"], arrays["marker_goal"], arrays["dq"]))
         for name in FRAME_VARIABLES:
-            if name in arrays and arrays[name] is not None:
+            if name in arrays and arrays[name] is not None and name not in self.shared:
                 self._write_frames(self.f[_ds(name)], f0, f1, arrays[name])
+
+    def write_shared(self, name: str, a) -> None:
+        """Variable ``name`` (``SHARED_VARIABLES``; all frames, trial axis first) stored once per
+        distinct trial array in ``shared/NAME`` and mapped onto every trial by a virtual dataset."""
+        a = np.asarray(a, self.float_type)
+        owner, first, by_hash = [], [], {}
+        for t in range(a.shape[0]):
+            key = hashlib.blake2b(np.ascontiguousarray(a[t]).tobytes(), digest_size=16).digest()
+            u = by_hash.get(key)
+            if u is None or not np.array_equal(a[t], a[first[u]], equal_nan=True):
+                u = len(first)
+                by_hash[key] = u
+                first.append(t)
+            owner.append(u)
+        chunks = (1, max(1, min(a.shape[1], self.chunk_frames))) + a.shape[2:]
+        src = self.f.require_group("shared").create_dataset(
+            name, data=a[first], chunks=chunks, compression=self.compression, shuffle=self.compression is not None)
+        src.attrs["long_name"] = f"the distinct trials of {name} (the variable maps every trial onto one of these)"
+        layout = h5py.VirtualLayout(shape=a.shape, dtype=a.dtype)
+        source = h5py.VirtualSource(".", src.name, shape=src.shape, dtype=src.dtype)  # '.': this file, under any name
+        for t, u in enumerate(owner):
+            layout[t] = source[u]
+        ds = self.f.create_virtual_dataset(name, layout, fillvalue=np.nan)
+        self._describe(ds, *VARIABLES[name])
 
     def _write_frames(self, ds, f0: int, f1: int, a) -> None:
         """Frames [f0, f1) of ``ds``; whole chunks are compressed by a pool of threads and written
@@ -200,12 +236,8 @@ class ResultWriter:
         str_t = h5py.string_dtype()
         for name in ("q_true", "angles_true"):
             a = getattr(result, name, None)
-            if a is not None:
-                dims, units, desc = VARIABLES[name]
-                # in the run's precision: a float32 run's errors against the truth need no more
-                ds = f.create_dataset(name, data=np.asarray(a, self.float_type), chunks=(1, min(a.shape[1], 256), a.shape[2]),
-                                      compression="gzip", shuffle=True)
-                self._describe(ds, dims, units, desc)
+            if a is not None:  # in the run's precision: a float32 run's errors against the truth need no more
+                self.write_shared(name, a)
         dims, units, desc = VARIABLES["controlled_level"]
         ds = f.create_dataset("controlled_level", data=np.asarray(result.controlled, np.int32))
         self._describe(ds, dims, units, desc)
@@ -271,9 +303,10 @@ def write_result(path: str, result, config_yaml: str = "", attrs: dict | None = 
     names = {"qpos": result.q_names, "dof": result.dof_names, "coordinate": result.coord_names,
              "opensim_coordinate": result.opensim_names}
     w = ResultWriter(path, T, result.time, names, result.marker_names, result.level_error.shape[2], result.q.dtype,
-                     compression, threads=threads)
+                     compression, threads=threads, shared=("marker_goal",))
     try:
         w.write(0, F, {k: getattr(result, k) for k in FRAME_VARIABLES})
+        w.write_shared("marker_goal", result.marker_goal)
         return w.close(result, config_yaml, attrs)
     except BaseException:
         w.abort()
@@ -288,6 +321,8 @@ def read_result(path: str) -> dict:
             raise ValueError(f"{path} is not a complete mdcwarp result (interrupted run?)")
         out = {}
         for k in f:
+            if not isinstance(f[k], h5py.Dataset):  # the group of shared copies: read through its variables
+                continue
             v = f[k][()]
             if isinstance(v, np.ndarray) and v.dtype == object:
                 v = np.array([x.decode() if isinstance(x, bytes) else x for x in v])
