@@ -12,8 +12,9 @@ Prints JSON lines (with the card or CPU, the commit and the settings) and a shor
         as a user runs it, in fresh processes alternating threads = 1 and threads = all (CPU), warm
         kernel cache; wall time of the whole process and its stages from summary.json.
     python benchmarks/batches.py recordings [--rounds 1] [-- OVERRIDES...]
-        the shipped CMU recordings (85_02 and 135_02) as one job (data.paths) against one job
-        each: wall times, and the largest per-trial difference of the summary metrics.
+        the shipped recordings (CMU 85_02 and 135_02, Hamner running: ``data=shipped``, two
+        batches) as one job against one job each: wall times, and the largest per-trial
+        difference of the summary metrics.
 """
 
 from __future__ import annotations
@@ -144,27 +145,36 @@ def job_bench(a, base: dict) -> list:
 
 
 def recordings_bench(a, base: dict) -> list:
-    paths = [DATA / "cmu" / "85_02.c3d", DATA / "cmu" / "135_02.c3d"]
-    if not all(p.is_file() for p in paths):
-        raise SystemExit(f"the shipped CMU recordings are not in {DATA / 'cmu'}")
-    common = ["data=c3d", "model.markerset=cmu41", "markers=full41_flat", *a.overrides]
+    """``data=shipped`` (CMU 85_02 and 135_02, one batch; Hamner running, a second: another marker
+    set and rate) as one job against one job per recording."""
+    hamner = DATA / "opensim" / "Hamner"
+    separate = [
+        ["data=c3d", f"data.path={DATA / 'cmu' / '85_02.c3d'}", "model.markerset=cmu41", "markers=full41_flat"],
+        ["data=c3d", f"data.path={DATA / 'cmu' / '135_02.c3d'}", "model.markerset=cmu41", "markers=full41_flat"],
+        ["data=trc", f"data.path={hamner / 'subject02_running.trc'}", f"data.static={hamner / 'subject02_static.trc'}",
+         "model.markerset=delaware", "markers=delaware_flat"],
+    ]
+    if not all(Path(ov[1].split("=", 1)[1]).is_file() for ov in separate):
+        raise SystemExit(f"the shipped recordings are not all in {DATA}")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        _job(common + [f"data.path={paths[0]}", "data.duration=1", "data.last_frame=120", "plots=false"],
-             os.path.join(tmp, "warm"))
+        for k, ov in enumerate(separate):  # warm the kernel cache of both marker sets
+            _job(ov + ["data.last_frame=120", "plots=false", *a.overrides], os.path.join(tmp, f"warm{k}"))
         for r in range(a.rounds):
-            sep = [_job(common + [f"data.path={p}"], os.path.join(tmp, f"sep{r}_{k}")) for k, p in enumerate(paths)]
-            one = _job(common + ["data.paths=[" + ",".join(map(str, paths)) + "]"], os.path.join(tmp, f"one{r}"))
+            sep = [_job(ov + list(a.overrides), os.path.join(tmp, f"sep{r}_{k}")) for k, ov in enumerate(separate)]
+            one = _job(["data=shipped", *a.overrides], os.path.join(tmp, f"one{r}"))
             diffs = {}
-            for k in range(len(paths)):
+            for k in range(len(separate)):
                 t_one, t_sep = one["summary"]["trials"][k], sep[k]["summary"]["trials"][0]
                 for key in ("rms_controlled_mm", "rms_all_mm", "max_error_mm"):
                     diffs[key] = max(diffs.get(key, 0.0), abs(t_one[key] - t_sep[key]))
-            emit(dict(base, bench="job_recordings", device="cpu", recordings=[p.name for p in paths], round=r,
+            emit(dict(base, bench="job_recordings", device="cpu", recordings=[t["params"]["recording"] for t in
+                                                                              one["summary"]["trials"]], round=r,
                       one_job_wall_s=one["process_wall_s"], separate_jobs_wall_s=[s["process_wall_s"] for s in sep],
                       separate_sum_s=sum(s["process_wall_s"] for s in sep),
                       ratio_sum_to_one=sum(s["process_wall_s"] for s in sep) / one["process_wall_s"],
-                      max_abs_diff_mm=diffs, one_job_stages_s=one["stages_s"]), rows)
+                      max_abs_diff_mm=diffs, one_job_stages_s=one["stages_s"],
+                      separate_stages_s=[s["stages_s"] for s in sep]), rows)
     return rows
 
 
@@ -173,10 +183,11 @@ def main(argv=None):
     p.add_argument("what", choices=["step", "job", "recordings"])
     p.add_argument("--trials", type=int, default=1024)
     p.add_argument("--frames", type=int, default=4, help="capture frames per timed round (step)")
-    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--rounds", type=int, default=None, help="default: 9 (step), 3 (job), 1 (recordings)")
     p.add_argument("--device", default="cpu", help="job: cpu or cuda")
     p.add_argument("overrides", nargs="*", help="extra Hydra overrides for the jobs (after --)")
     a = p.parse_args(argv)
+    a.rounds = a.rounds or {"step": 9, "job": 3, "recordings": 1}[a.what]
     base = dict(machine(), date=time.strftime("%Y-%m-%d"))
     rows = {"step": step_bench, "job": job_bench, "recordings": recordings_bench}[a.what](a, base)
     for r in rows:

@@ -126,6 +126,7 @@ class ResultWriter:
         self.shared = set(shared)
         self.chunk_frames = int(chunk_frames)
         self.threads = available_cores() if threads is None else max(1, int(threads))
+        self._pool = None  # the compression threads, started on the first whole-chunk write
         self.tmp = f"{self.path}.partial"
         T, F, M, L = int(trials), len(time), len(marker_names), max(int(n_levels), 1)
         self.f = h5py.File(self.tmp, "w")
@@ -225,9 +226,10 @@ class ResultWriter:
                     block = np.concatenate([block, pad], axis=1)
                 offsets.append((t, f0 + j) + (0,) * (a.ndim - 2))
                 blocks.append(block)
-        with ThreadPoolExecutor(min(self.threads, len(blocks))) as pool:
-            for offset, data in zip(offsets, pool.map(_shuffled_deflate, blocks)):
-                ds.id.write_direct_chunk(offset, data)
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="mdcwarp-deflate")
+        for offset, data in zip(offsets, self._pool.map(_shuffled_deflate, blocks)):
+            ds.id.write_direct_chunk(offset, data)
 
     def close(self, result, config_yaml: str = "", attrs: dict | None = None) -> str:
         """Per-trial variables (status, parameters, hierarchy, controlled levels, q_true) and root
@@ -283,14 +285,21 @@ class ResultWriter:
             f.attrs[k] = v if isinstance(v, (int, float, str, np.number)) else str(v)
         f.attrs["complete"] = True
         f.close()
+        self._stop_pool()
         os.replace(self.tmp, self.path)
         return self.path
+
+    def _stop_pool(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
 
     def abort(self) -> None:
         """Close and remove the partial file (nothing is left that looks complete)."""
         try:
             self.f.close()
         finally:
+            self._stop_pool()
             if os.path.exists(self.tmp):
                 os.remove(self.tmp)
 
