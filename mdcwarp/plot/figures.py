@@ -42,12 +42,11 @@ def _frames(result) -> slice:
 def save(fig, path_stem: str, formats=("png", "pdf")) -> list[str]:
     """Save ``fig`` as ``path_stem.png`` and ``.pdf``; returns the paths."""
     out = []
-    if fig.get_layout_engine() is not None:  # solve the layout once, not once per file
-        fig.canvas.draw()
-        fig.set_layout_engine("none")
     for ext in formats:
         p = f"{path_stem}.{ext}"
-        fig.savefig(p, dpi=150)  # the layout already fits the figure (a tight box would draw it twice)
+        fig.savefig(p, dpi=150)  # no tight box: that would draw the figure twice
+        if fig.get_layout_engine() is not None:  # the first file's draw solved the layout: keep it for the others
+            fig.set_layout_engine("none")
         out.append(p)
     plt.close(fig)
     return out
