@@ -40,7 +40,7 @@ DATA = ROOT.parent / "shared" / "data"
 
 def machine() -> dict:
     """What ran it: the commit, the CPU model, its cores and the cores this process may use."""
-    from mdcwarp.sim.settings import available_cores
+    from mdcwarp._warp import available_cores
 
     out = {"cores_available": available_cores(), "cpu_count": os.cpu_count()}
     try:
@@ -70,11 +70,11 @@ def emit(row: dict, rows: list) -> None:
 
 
 def step_bench(a, base: dict) -> list:
+    from mdcwarp._warp import available_cores
     from mdcwarp.control import PAPER_LEVELS, TaskSpec
     from mdcwarp.fit import tai_chi
     from mdcwarp.model import build_human
     from mdcwarp.sim import Reconstruction, SimSettings, Trial
-    from mdcwarp.sim.settings import available_cores
     from mdcwarp.types import STATUS_DIVERGED
 
     model = build_human()
@@ -120,7 +120,7 @@ def _job(overrides: list[str], outdir: str) -> dict:
 
 
 def job_bench(a, base: dict) -> list:
-    from mdcwarp.sim.settings import available_cores
+    from mdcwarp._warp import available_cores
 
     every = available_cores()
     settings = [1, every] if a.device == "cpu" else [None]

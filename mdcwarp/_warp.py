@@ -11,11 +11,14 @@ from __future__ import annotations
 import logging
 import os
 import time
+import weakref
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import warp as wp
 
-__all__ = ["init", "load_module", "resolve_device", "scalar_type", "np_dtype", "trial_major", "per_scalar"]
+__all__ = ["init", "load_module", "resolve_device", "scalar_type", "np_dtype", "trial_major", "per_scalar",
+           "available_cores", "trial_parts", "TrialThreads"]
 
 _initialised = False
 _announced = False
@@ -160,3 +163,49 @@ def per_scalar(build):
 
     get.__doc__ = f"Warp code of {build.__module__} for ``scalar`` (wp.float32 or wp.float64), built once."
     return get
+
+
+def available_cores() -> int:
+    """The CPU cores this process may run on (its affinity mask: what Slurm, taskset or a
+    container grant it), not the machine's count."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # no affinity masks (macOS, Windows)
+        return max(1, os.cpu_count() or 1)
+
+
+def trial_parts(trials: int, threads: int) -> list[tuple[int, int]]:
+    """The trial axis cut into ``threads`` contiguous parts of near-equal size: [(first, end), ...]."""
+    k = max(1, min(int(threads), int(trials)))
+    edges = [trials * i // k for i in range(k + 1)]
+    return [(a, b) for a, b in zip(edges[:-1], edges[1:])]
+
+
+class TrialThreads:
+    """A kernel launched over the trial axis in contiguous parts, each from its own thread.
+
+    Warp runs a CPU launch serially on the calling thread and releases the GIL while it runs, so
+    parts launched from several threads use several cores. The kernel takes the part's first
+    trial as its last argument (``t = trial0 + wp.tid()``); trials share no state, so the results
+    are the same bits whatever the count. On a GPU one launch covers every trial."""
+
+    def __init__(self, trials: int, threads: int | None, device: str):
+        count = min(int(trials), threads or available_cores()) if trial_major(device) else 1
+        self.parts = trial_parts(trials, max(1, count))
+        self.pool = None
+        if len(self.parts) > 1:
+            self.pool = ThreadPoolExecutor(len(self.parts), thread_name_prefix="mdcwarp-trials")
+            weakref.finalize(self, self.pool.shutdown, wait=False)
+
+    @property
+    def count(self) -> int:
+        return len(self.parts)
+
+    def launch(self, kernel, inputs: list, device: str, block_dim: int = 256) -> None:
+        """``kernel`` over every trial: ``inputs`` plus each part's first trial."""
+        if self.pool is None:
+            wp.launch(kernel, dim=self.parts[-1][1], inputs=list(inputs) + [0], device=device, block_dim=block_dim)
+            return
+        for f in [self.pool.submit(wp.launch, kernel, dim=b - a, inputs=list(inputs) + [a], device=device)
+                  for a, b in self.parts]:
+            f.result()

@@ -77,3 +77,15 @@ def test_opensim_ik_on_hamner(shared_data, tmp_path):
     assert r["frames"] == 600 and r["markers"] >= 30
     assert 5.0 < r["rms_mm"] < 40.0  # about 2.5 cm, as OpenSim reports for this trial
     assert r["coordinates"] > 10 and np.isfinite(r["jerk_rms_deg_s3"]) and r["jerk_rms_deg_s3"] > 0
+
+
+def test_ik_threads_give_bit_identical_results():
+    """The IK baseline's trial axis on 1 or 3 CPU threads: the same bits."""
+    model, data = build_human(), tai_chi(duration=0.5, noise_mm=1.0)
+    trials = [Trial(TaskSpec()), Trial(TaskSpec(levels=[["RSHO", "LWRA", "LELB", "RWRA", "LSHO"]])), Trial(TaskSpec()),
+              Trial(TaskSpec(levels=[["LWRA"]]))]
+    out = [InverseKinematics(model, data, trials, IKSettings(threads=k), device="cpu").run(progress=False)
+           for k in (1, 3)]
+    np.testing.assert_array_equal(out[0].q, out[1].q)
+    np.testing.assert_array_equal(out[0].marker_tracked, out[1].marker_tracked)
+    assert np.isfinite(out[0].q).all()

@@ -14,9 +14,9 @@ import yaml
 from hydra import compose, initialize_config_dir
 
 from conftest import ROOT
+from mdcwarp._warp import available_cores
 from mdcwarp.experiment import build_job, expand_trials, ordered_partitions, register_configs
 from mdcwarp.io import gather
-from mdcwarp.sim.settings import available_cores
 
 TRACK = str(ROOT / "experiments" / "track.py")
 GATHER = str(ROOT / "experiments" / "gather.py")

@@ -5,12 +5,12 @@ import pytest
 import yaml
 
 from conftest import ROOT, devices, step_devices
+from mdcwarp._warp import trial_parts
 from mdcwarp.control import PAPER_LEVELS, ControllerSettings, TaskSpec
 from mdcwarp.dynamics import Dynamics
 from mdcwarp.fit import tai_chi
 from mdcwarp.model import build_human
 from mdcwarp.sim import Reconstruction, SimSettings, Trial
-from mdcwarp.sim.reconstruct import trial_parts
 from reference import onto_markers, prioritized_qdd
 
 
@@ -271,7 +271,7 @@ def test_cpu_threads_give_bit_identical_runs():
     for threads in (1, 2, 3):
         rec = Reconstruction(model, data, trials, device="cpu", dtype="float32",
                              sim=SimSettings(settle=0.2, chunk=32, threads=threads))
-        assert rec.threads == threads and len(rec.trial_parts) == threads
+        assert rec.threads == threads and len(rec.trial_threads.parts) == threads
         out.append(rec.run(progress=False))
     ref = out[0]
     assert ref.reseats[1] >= 1 and ref.status[0] == "ok"

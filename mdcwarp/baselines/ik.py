@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from .._warp import init, load_module, np_dtype, resolve_device, scalar_type
+from .._warp import TrialThreads, init, load_module, np_dtype, resolve_device, scalar_type
 from ..data.markerdata import MarkerData, warn_unseen
 from ..data.trajectory import goal_cutoffs, log_cutoffs, spline_goals
 from ..dynamics import kernels as DK
@@ -38,7 +38,8 @@ class IKSettings:
     """iters: Gauss-Newton iterations per frame (warm start); cold_iters: for the first frame;
     damping: Levenberg-Marquardt diagonal damping (relative); prior: pull toward the previous
     frame's posture; cutoff_hz: low-pass cut-off of the targets [Hz] (None: from the data's noise, 0: none; as
-    ``SimSettings.cutoff_hz``); chunk: frames per launch."""
+    ``SimSettings.cutoff_hz``); chunk: frames per launch; threads: CPU threads over the trial axis (as
+    ``SimSettings.threads``; None: every available core)."""
 
     iters: int = 10
     cold_iters: int = 60
@@ -46,6 +47,7 @@ class IKSettings:
     prior: float = 1e-4
     cutoff_hz: float | None = None
     chunk: int = 256
+    threads: int | None = None
 
 
 class InverseKinematics:
@@ -104,6 +106,7 @@ class InverseKinematics:
             setattr(ikw, name, alloc((T, n), self.scalar, dev))
         ikw.qprev = alloc((T, m0.nq), self.scalar, dev)
         self.ikw = ikw
+        self.trial_threads = TrialThreads(T, self.s.threads, dev)
         self.model_id = wp.array(np.array([tr.model for tr in self.trials], np.int32), dtype=wp.int32, device=dev)
         self.data_id = wp.array(np.array([tr.data for tr in self.trials], np.int32), dtype=wp.int32, device=dev)
 
@@ -133,14 +136,12 @@ class InverseKinematics:
         for f0 in range(0, F, C):
             f1 = min(F, f0 + C)
             if f0 == 0:  # cold start on the first frame
-                wp.launch(self.ns.ik_kernel, dim=T, device=dev,
-                          inputs=[self.mdl, self.model_id, self.data_id, self.targets, self.valid, self.weights, q,
-                                  self.work, self.ikw, 0, 1, int(self.s.cold_iters), s(self.s.damping), s(0.0),
-                                  q_out, x_out])
-            wp.launch(self.ns.ik_kernel, dim=T, device=dev,
-                      inputs=[self.mdl, self.model_id, self.data_id, self.targets, self.valid, self.weights, q,
-                              self.work, self.ikw, f0, f1, int(self.s.iters), s(self.s.damping), s(self.s.prior),
-                              q_out, x_out])
+                self.trial_threads.launch(self.ns.ik_kernel, [
+                    self.mdl, self.model_id, self.data_id, self.targets, self.valid, self.weights, q, self.work,
+                    self.ikw, 0, 1, int(self.s.cold_iters), s(self.s.damping), s(0.0), q_out, x_out], dev)
+            self.trial_threads.launch(self.ns.ik_kernel, [
+                self.mdl, self.model_id, self.data_id, self.targets, self.valid, self.weights, q, self.work, self.ikw,
+                f0, f1, int(self.s.iters), s(self.s.damping), s(self.s.prior), q_out, x_out], dev)
             Q[:, f0:f1] = q_out.numpy()[:, : f1 - f0]
             X[:, f0:f1] = x_out.numpy()[:, : f1 - f0]
             if progress:

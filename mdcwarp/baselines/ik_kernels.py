@@ -29,10 +29,11 @@ __all__ = ["get", "ik_kernel"]
 def ik_kernel(mdl: Any, model_id: wp.array(dtype=wp.int32), data_id: wp.array(dtype=wp.int32),
               targets: wp.array3d(dtype=Any), valid: wp.array3d(dtype=wp.uint8), weights: wp.array2d(dtype=Any),
               q: wp.array2d(dtype=Any), w: Any, ik: Any, f0: int, f1: int, iters: int,
-              damping: Any, prior: Any, q_out: wp.array3d(dtype=Any), x_out: wp.array3d(dtype=Any)):
-    """Frames f0..f1-1 of every trial; q holds the warm start and is left at the last frame."""
+              damping: Any, prior: Any, q_out: wp.array3d(dtype=Any), x_out: wp.array3d(dtype=Any), trial0: int):
+    """Frames f0..f1-1 of trials trial0 .. trial0 + launch dim - 1; q holds the warm start and is
+    left at the last frame."""
     zero = type(damping)(0.0)
-    t = wp.tid()
+    t = trial0 + wp.tid()
     v = model_id[t]
     d = data_id[t]
     n = mdl.n

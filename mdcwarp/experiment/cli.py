@@ -156,7 +156,7 @@ def job_threads() -> int | None:
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
-    from ..sim.settings import available_cores
+    from .._warp import available_cores
 
     hc = HydraConfig.get()
     if hc.mode != RunMode.MULTIRUN:

@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 
+from .._warp import available_cores
 from ..control.tasks import ControllerSettings
 from ..data.markerdata import MarkerData
 from ..data.readers import read_markers
@@ -23,7 +24,7 @@ from ..fit.scaling import fit_subject, register_markers, scaled_copy
 from ..fit.synthetic import range_of_motion, tai_chi
 from ..model.human import Model, build_human
 from ..sim.reconstruct import Reconstruction
-from ..sim.settings import SimSettings, Trial, available_cores
+from ..sim.settings import SimSettings, Trial
 from .config import DataConf, ModelConf, SolverConf, TrackConf
 from .recordings import Recording, recordings_from_config
 from .summary import (
@@ -254,7 +255,7 @@ def make_solver(cfg, models, data, trials):
         from ..baselines.ik import IKSettings, InverseKinematics
 
         ik = IKSettings(iters=int(sc.iterations), damping=float(sc.ik_damping),
-                        cutoff_hz=None if sc.cutoff_hz is None else float(sc.cutoff_hz))
+                        cutoff_hz=None if sc.cutoff_hz is None else float(sc.cutoff_hz), threads=sc.threads)
         return InverseKinematics(models, data, trials, ik, device=cfg.device, dtype=cfg.dtype)
     if sc.name != "dmc":
         raise ValueError(f"solver.name={sc.name!r}: use solver=dmc or solver=ik")

@@ -21,8 +21,8 @@ from importlib import metadata
 import h5py
 import numpy as np
 
+from .._warp import available_cores
 from ..result import Result, frame_metrics
-from ..sim.settings import available_cores
 
 __all__ = ["SCHEMA_VERSION", "SHARED_VARIABLES", "write_result", "read_result", "read_trials", "VARIABLES", "FRAME_VARIABLES", "ResultWriter"]
 

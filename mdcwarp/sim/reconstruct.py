@@ -17,14 +17,12 @@ from __future__ import annotations
 
 import logging
 import time as _time
-import weakref
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import warp as wp
 
-from .._warp import init, np_dtype, resolve_device, scalar_type, trial_major
+from .._warp import TrialThreads, init, np_dtype, resolve_device, scalar_type
 from ..control.tasks import ControllerSettings, TaskSpec, acceleration_bounds, pack_tasks
 from ..data.markerdata import MarkerData, warn_unseen
 from ..data.trajectory import goal_cutoffs, log_cutoffs
@@ -39,9 +37,9 @@ from ..types import POSTURE_METRICS, STATUS_DIVERGED, STATUS_NAMES, STATUS_OK, S
 from . import allocate
 from .plan import LaunchPlan
 from .recovery import FLAG_LOST, FLAG_RESEATED, RESEAT_SETTLE, reseat, speed_bounds
-from .settings import SimSettings, Trial, available_cores
+from .settings import SimSettings, Trial
 
-__all__ = ["Reconstruction", "reconstruct", "trial_parts"]
+__all__ = ["Reconstruction", "reconstruct"]
 
 log = logging.getLogger("mdcwarp")
 
@@ -151,12 +149,8 @@ class Reconstruction:
         self.rec = allocate.alloc_record(S, T, self.C, n, m0.nq, M, self.L, dev, pad)
         self.prm = allocate.make_params(S, self.dt, self.spf, self.settle_steps)
         self.state = allocate.alloc_state(S, T, n, m0.nq, [tr.model for tr in self.trials], dev, pad)
-        self.threads = min(T, self.sim.threads or available_cores()) if trial_major(dev) else 1
-        self.trial_parts = trial_parts(T, self.threads)
-        self._pool = None
-        if len(self.trial_parts) > 1:
-            self._pool = ThreadPoolExecutor(len(self.trial_parts), thread_name_prefix="mdcwarp-step")
-            weakref.finalize(self, self._pool.shutdown, wait=False)
+        self.trial_threads = TrialThreads(T, self.sim.threads, dev)
+        self.threads = self.trial_threads.count
         self.reset()
 
     @property
@@ -398,15 +392,7 @@ class Reconstruction:
         split = self.plan.split if split is None else bool(split)
         args = [self.mdl, self.state, self.work, self.cwork, self.tasks, self.goals, self.rec, self.prm]
         if not split:
-            parts = self.trial_parts
-            if len(parts) == 1:
-                wp.launch(self.ns.step_kernel, dim=self.T, inputs=args + [int(nsteps), 0], device=self.device,
-                          block_dim=block_dim)
-                return
-            launches = [self._pool.submit(wp.launch, self.ns.step_kernel, dim=b - a, inputs=args + [int(nsteps), a],
-                                          device=self.device) for a, b in parts]
-            for f in launches:
-                f.result()
+            self.trial_threads.launch(self.ns.step_kernel, args + [int(nsteps)], self.device, block_dim)
             return
         kernels = self.plan.kernels(split=True)
         for _ in range(int(nsteps)):
@@ -424,13 +410,6 @@ class Reconstruction:
                   inputs=[self.mdl, self.state, self.work, self.cwork, self.tasks, self.goals, self.rec,
                           self.scalar(time), int(posture), qdd, torque], device=self.device)
         return qdd.numpy().astype(np.float64), torque.numpy().astype(np.float64)
-
-
-def trial_parts(trials: int, threads: int) -> list[tuple[int, int]]:
-    """The trial axis cut into ``threads`` contiguous parts of near-equal size: [(first, end), ...]."""
-    k = max(1, min(int(threads), int(trials)))
-    edges = [trials * i // k for i in range(k + 1)]
-    return [(a, b) for a, b in zip(edges[:-1], edges[1:])]
 
 
 def _params(trial: Trial) -> str:

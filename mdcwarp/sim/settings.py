@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -11,19 +10,10 @@ from ..control.tasks import TaskSpec
 from ..dynamics.batch import TRIAL_PAD
 from ..types import KERNEL_CODES
 
-__all__ = ["Trial", "SimSettings", "START_POSTURES", "NOMINAL_POSTURES", "available_cores"]
+__all__ = ["Trial", "SimSettings", "START_POSTURES", "NOMINAL_POSTURES"]
 
 START_POSTURES = ("lsq", "lsq_controlled", "nominal")
 NOMINAL_POSTURES = ("initial", "zero")
-
-
-def available_cores() -> int:
-    """The CPU cores this process may run on (its affinity mask: what Slurm, taskset or a
-    container grant it), not the machine's count."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # no affinity masks (macOS, Windows)
-        return max(1, os.cpu_count() or 1)
 
 
 @dataclass
@@ -77,7 +67,7 @@ class SimSettings:
             arrays, so that rows are not a power of two apart (see ``dynamics.batch.TRIAL_PAD``).
         threads: on the CPU, the trial axis is cut into this many contiguous parts, each stepped
             by its own thread (Warp runs a CPU launch on the calling thread, without the GIL).
-            None (default): the cores this process may run on (``available_cores``); 1: one
+            None (default): the cores this process may run on (``_warp.available_cores``); 1: one
             thread. Results are bit-identical whatever the count (trials share no state). The
             GPU ignores it.
     """
