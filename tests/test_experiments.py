@@ -193,3 +193,13 @@ def test_stick_figure_animation(tmp_path):
     p = animate_trial(res, frames, seg, model.segment_parent, str(tmp_path / "motion.gif"), fps=10.0)
     data = open(p, "rb").read()
     assert data[:6] in (b"GIF89a", b"GIF87a") and len(data) > 10_000
+
+
+@pytest.mark.parametrize("cores,launcher,share", [
+    (16, {"n_jobs": 4}, 4), (16, {"n_jobs": -1}, 1), (16, {"n_jobs": -2}, 1), (16, {"n_jobs": 3}, 5),
+    (2, {"n_jobs": 8}, 1), (16, {"cpus_per_task": 4}, 4), (2, {"cpus_per_task": 4}, 2), (8, {}, None),
+])
+def test_parallel_jobs_share_the_cores(cores, launcher, share):
+    from mdcwarp.experiment.cli import threads_share
+
+    assert threads_share(cores, launcher) == share

@@ -24,7 +24,7 @@ import logging
 import sys
 from contextlib import contextmanager
 
-__all__ = ["USAGE_ERROR", "CommandLine", "one_line", "job_number", "job_threads"]
+__all__ = ["USAGE_ERROR", "CommandLine", "one_line", "job_number", "job_threads", "threads_share"]
 
 USAGE_ERROR = 2
 """Exit status of a run stopped by a user error (as argparse and most Unix tools use)."""
@@ -147,12 +147,9 @@ def job_number() -> int | None:
 
 
 def job_threads() -> int | None:
-    """CPU threads for the running Hydra job's trial axis where ``solver.threads`` is not set.
-
-    A multirun's jobs that run at once share the process's cores (``SimSettings.threads``' default
-    would give each all of them): joblib's ``n_jobs`` processes split them evenly; a submitit job
-    gets its ``cpus_per_task`` (on Slurm its affinity mask says the same). None for a single run
-    or a launcher that names no share (every available core)."""
+    """CPU threads for the running Hydra job's trial axis where ``solver.threads`` is not set: in a
+    multirun, the job's share of the cores (:func:`threads_share`); None for a single run (every
+    available core)."""
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
@@ -161,11 +158,18 @@ def job_threads() -> int | None:
     hc = HydraConfig.get()
     if hc.mode != RunMode.MULTIRUN:
         return None
-    cores, launcher = available_cores(), hc.launcher
+    return threads_share(available_cores(), dict(hc.launcher))
+
+
+def threads_share(cores: int, launcher: dict) -> int | None:
+    """The cores of one job among a multirun's jobs that run at once (``SimSettings.threads``'
+    default would give each all of them): joblib's ``n_jobs`` processes split them evenly; a
+    submitit job gets its ``cpus_per_task`` (on Slurm its affinity mask says the same). None for a
+    launcher that names no share (the basic launcher runs one job at a time)."""
     if launcher.get("cpus_per_task") is not None:
-        return max(1, min(cores, int(launcher.cpus_per_task)))
+        return max(1, min(cores, int(launcher["cpus_per_task"])))
     if launcher.get("n_jobs") is not None:
-        n = int(launcher.n_jobs)
+        n = int(launcher["n_jobs"])
         at_once = n if n > 0 else max(1, cores + 1 + n)  # joblib: -1 = every core, -2 = all but one, ...
         return max(1, cores // at_once)
     return None

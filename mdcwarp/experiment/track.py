@@ -239,8 +239,9 @@ def build_job(cfg, subject: dict | None = None):
     ``subject`` when a dict is given."""
     batches = build_batches(cfg)
     if len(batches) > 1:
-        raise ValueError(f"the job's recordings form {len(batches)} batches (marker sets or capture rates differ): "
-                         "use build_batches")
+        raise ValueError(f"this job takes recordings of one marker set and capture rate, and data.paths gives "
+                         f"{len(batches)} kinds: split data.paths by marker set and rate (experiments/track.py runs "
+                         "them all in one job)")
     b = batches[0]
     if subject is not None and b.subjects and b.subjects[0]:
         subject.update(b.subjects[0])
