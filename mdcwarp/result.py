@@ -98,7 +98,7 @@ class Result:
     @property
     def one_rate(self) -> bool:
         """Whether every trial has the same capture rate (``time`` is then in seconds)."""
-        return self.rate is None or len(set(np.asarray(self.rate, float).tolist())) <= 1
+        return self.rate is None or _one_rate(self.rate)
 
     def trial_time(self, t: int) -> np.ndarray:
         """(F,) [s] the time of trial t's frames (its own rate; past its own frames too)."""
@@ -151,6 +151,10 @@ class Result:
             return np.sqrt(np.nanmean(e * e, axis=1))
 
 
+def _one_rate(rate) -> bool:
+    return len(set(np.asarray(rate, float).tolist())) <= 1
+
+
 def merge_results(results: Sequence[Result]) -> Result:
     """One Result with the trials of several (batches of one job that differ in marker set or
     capture rate): trials in order; the marker axis is the union of the marker names in order of
@@ -174,7 +178,7 @@ def merge_results(results: Sequence[Result]) -> Result:
     out = dict(status=[s for r in results for s in r.status], trials=[tr for r in results for tr in r.trials],
                dof_names=r0.dof_names, q_names=r0.q_names, coord_names=r0.coord_names,
                opensim_names=r0.opensim_names, marker_names=markers, rate=rate, frames=frames)
-    one_rate = len(set(rate.tolist())) <= 1
+    one_rate = _one_rate(rate)
     out["time"] = np.asarray(max((r.time for r in results), key=len), float) if one_rate else np.arange(F, dtype=float)
 
     def stack(name, fill=np.nan, dtype=None):

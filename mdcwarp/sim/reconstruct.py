@@ -150,8 +150,12 @@ class Reconstruction:
         self.prm = allocate.make_params(S, self.dt, self.spf, self.settle_steps)
         self.state = allocate.alloc_state(S, T, n, m0.nq, [tr.model for tr in self.trials], dev, pad)
         self.trial_threads = TrialThreads(T, self.sim.threads, dev)
-        self.threads = self.trial_threads.count
         self.reset()
+
+    @property
+    def threads(self) -> int:
+        """CPU threads the trial axis is stepped on (1 on a GPU)."""
+        return self.trial_threads.count
 
     @property
     def kernel_code(self) -> str:
