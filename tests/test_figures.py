@@ -43,7 +43,28 @@ def test_many_markers_give_readable_figures(many, tmp_path):
         if leg is not None:
             assert leg.get_bbox_to_anchor().x0 >= ax.get_window_extent().x1 - 1  # outside, to the right
     assert fig4.axes[1].get_ylabel() == "joint error [deg]" and "root [mm]" in [ax.get_ylabel() for ax in fig4.axes]
-    assert any(F.BOUND_NOTE in t.get_text() for t in fig4.texts)
+    assert any(F.BOUND_NOTE in " ".join(t.get_text().split()) for t in fig4.texts)
+    for fig in (fig2, fig3, fig4):  # fixed margins: every label, legend and note lies on the page
+        inside(fig)
+
+
+def inside(fig):
+    """Every visible axis with its tick labels, labels and legend, the title and the notes of
+    ``fig`` lie within its canvas, none clipped at an edge."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(fig).get_renderer()  # closed by save(): a fresh canvas of the same size
+    fig.draw(renderer)
+    page = fig.bbox
+    boxes = [(t.get_text(), t.get_window_extent(renderer)) for t in fig.texts]
+    boxes += [(ax.get_ylabel() or "twin axis", ax.get_tightbbox(renderer)) for ax in fig.axes if ax.get_visible()]
+    for what, box in boxes:
+        assert page.x0 - 1 <= box.x0 and box.x1 <= page.x1 + 1 and page.y0 - 1 <= box.y0 and box.y1 <= page.y1 + 1, \
+            (what, box, page)
+    axes = [ax.get_tightbbox(renderer) for ax in fig.axes if ax.get_visible()]
+    assert fig._suptitle.get_window_extent(renderer).y0 >= max(b.y1 for b in axes) - 1  # the title clear of the axes
+    for t in (t for t in fig.texts if t is not fig._suptitle):  # notes below the axes
+        assert t.get_window_extent(renderer).y1 <= min(b.y0 for b in axes) + 1
 
 
 def test_legs_appear_in_fig2_only_when_they_move(many):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import textwrap
 import warnings
 
 import matplotlib
@@ -35,6 +36,72 @@ PLOT_POINTS = 1500
 and drawing and the PDFs stay fast)."""
 
 
+def _text_inches(fig, text: str, prop) -> tuple[float, float]:
+    """Width and height [inch] of one line of ``text`` (font metrics: nothing is drawn)."""
+    w, h, _ = fig.canvas.get_renderer().get_text_width_height_descent(text, prop, ismath=text.count("$") >= 2)
+    return w / fig.dpi, h / fig.dpi
+
+
+def _lines_height(fig, text) -> float:
+    """[inch] that the lines of a text artist take across their baseline direction."""
+    lines = text.get_text().split("\n") if text.get_text() else []
+    return sum(1.2 * _text_inches(fig, ln or "x", text.get_fontproperties())[1] for ln in lines)
+
+
+def _ylabel_space(ax) -> float:
+    """[inch] that ``ax``'s y tick labels and y label take beside it, measured from the tick
+    strings its locator and formatter give for the final limits."""
+    fig, axis = ax.figure, ax.yaxis
+    lo, hi = sorted(axis.get_view_interval())
+    slack = 1e-9 * (hi - lo)
+    locs = [x for x in axis.get_majorticklocs() if lo - slack <= x <= hi + slack]
+    tick = axis.get_major_ticks(1)[0]
+    prop = tick.label1.get_fontproperties()
+    labels = axis.get_major_formatter().format_ticks(locs) if locs else []
+    width = max((_text_inches(fig, t, prop)[0] for t in labels if t), default=0.0)
+    pads = tick.get_tick_padding() + tick.get_pad() + axis.labelpad  # [pt]
+    return width + _lines_height(fig, axis.label) + pads / 72.0 + 0.04
+
+
+def _xlabel_space(ax) -> float:
+    """[inch] below ``ax`` for its x tick labels and x label."""
+    fig, axis = ax.figure, ax.xaxis
+    tick = axis.get_major_ticks(1)[0]
+    pads = tick.get_tick_padding() + tick.get_pad() + axis.labelpad
+    return 1.2 * _text_inches(fig, "0", tick.label1.get_fontproperties())[1] + _lines_height(fig, axis.label) + pads / 72.0
+
+
+def _legend_width(leg) -> float:
+    return leg.get_window_extent(leg.figure.canvas.get_renderer()).width / leg.figure.dpi if leg else 0.0
+
+
+def _layout(fig, grid, right: float, hgap: float, below: float = 0.0) -> float:
+    """Place the axes ``grid`` (rows x columns, hidden cells allowed) with margins [inch] measured
+    from the texts around them: the y labels of the first column on the left and of each further
+    column as the gap before it, the title above, the x labels (and ``below``) at the bottom,
+    ``right`` as given. Returns an axis' width [inch].
+
+    Measured rather than solved by matplotlib's layout engines: those lay out every text of the
+    figure in an extra pass, as long again as drawing it."""
+    grid = np.asarray(grid, dtype=object).reshape(len(grid), -1)
+    nrow, ncol = grid.shape
+    column = [[ax for ax in grid[:, c] if ax.get_visible()] for c in range(ncol)]
+    width, height = fig.get_size_inches()
+    if fig._suptitle:
+        fig._suptitle.set(y=1.0 - 0.08 / height, va="top")
+    for _ in range(2):  # the tick labels follow the axes' size: measure again once placed
+        left = max(_ylabel_space(ax) for ax in column[0]) + 0.04
+        wgap = max((_ylabel_space(ax) for col in column[1:] for ax in col), default=0.0) + 0.12
+        top = (_lines_height(fig, fig._suptitle) + 0.08 if fig._suptitle else 0.0) + 0.12
+        bottom = max(_xlabel_space(ax) for ax in grid[-1]) + below + 0.06
+        aw = (width - left - right - (ncol - 1) * wgap) / ncol
+        ah = (height - top - bottom - (nrow - 1) * hgap) / nrow
+        fig.subplots_adjust(left=left / width, right=1.0 - right / width, bottom=bottom / height,
+                            top=1.0 - top / height, wspace=wgap / aw if ncol > 1 else 0.0,
+                            hspace=hgap / ah if nrow > 1 else 0.0)
+    return aw
+
+
 def _frames(result) -> slice:
     return slice(None, None, max(1, -(-len(result.time) // PLOT_POINTS)))
 
@@ -45,8 +112,6 @@ def save(fig, path_stem: str, formats=("png", "pdf")) -> list[str]:
     for ext in formats:
         p = f"{path_stem}.{ext}"
         fig.savefig(p, dpi=150)  # no tight box: that would draw the figure twice
-        if fig.get_layout_engine() is not None:  # the first file's draw solved the layout: keep it for the others
-            fig.set_layout_engine("none")
         out.append(p)
     plt.close(fig)
     return out
@@ -96,8 +161,7 @@ def plot_joint_angles(result, trial: int = 0):
     dofs = [b for b in dofs if f"{b}_r" in result.coord_names]
     ncol = 2 if len(dofs) > 8 else 1  # arms and legs side by side
     nrow = -(-len(dofs) // ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(6.5 * ncol + 1.5, 1.45 * nrow + 1), sharex=True, squeeze=False,
-                             layout="constrained")
+    fig, axes = plt.subplots(nrow, ncol, figsize=(6.5 * ncol + 1.5, 1.45 * nrow + 1), sharex=True, squeeze=False)
     f = _frames(result)
     t = result.time[f]
     for k, base in enumerate(dofs):
@@ -117,9 +181,11 @@ def plot_joint_angles(result, trial: int = 0):
         last = axes[min(nrow, len(dofs) - col * nrow) - 1, col]
         last.set_xlabel("time [s]")
         last.xaxis.set_tick_params(labelbottom=True)
-    axes[0, -1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    leg = axes[0, -1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.0)
     flagged = _shade_flagged(axes, result, trial)
     fig.suptitle("Joint angles (" + _title(result, trial) + ")" + _flag_note(flagged), fontsize=10)
+    aw = _layout(fig, axes, right=_legend_width(leg) + 0.25, hgap=0.12)
+    leg.set_bbox_to_anchor((1.0 + 0.1 / aw, 1.0), transform=axes[0, -1].transAxes)
     return fig
 
 
@@ -146,8 +212,7 @@ def plot_markers(result, trial: int = 0, markers=None):
     (indices; default :func:`fig3_markers`: at most 12 panels)."""
     idx = fig3_markers(result, trial) if markers is None else list(markers)
     total = len(_controlled(result, trial))
-    fig, axes = plt.subplots(len(idx), 3, figsize=(10, 1.9 * len(idx) + 1), sharex=True, squeeze=False,
-                             layout="constrained")
+    fig, axes = plt.subplots(len(idx), 3, figsize=(10, 1.9 * len(idx) + 1), sharex=True, squeeze=False)
     f = _frames(result)
     t = result.time[f]
     for r, m in enumerate(idx):
@@ -160,10 +225,12 @@ def plot_markers(result, trial: int = 0, markers=None):
             ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    axes[0, 2].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    leg = axes[0, 2].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.0)
     flagged = _shade_flagged(axes, result, trial)
     shown = "" if len(idx) == total else f"; {len(idx)} of {total}: level 1 and the worst tracked"
     fig.suptitle("Markers, tracked vs goal (" + _title(result, trial) + shown + ")" + _flag_note(flagged), fontsize=10)
+    aw = _layout(fig, axes, right=_legend_width(leg) + 0.25, hgap=0.15)
+    leg.set_bbox_to_anchor((1.0 + 0.1 / aw, 1.0), transform=axes[0, 2].transAxes)
     return fig
 
 
@@ -171,8 +238,7 @@ def plot_errors(result, trial: int = 0):
     """Fig. 4: marker errors [mm] (per marker, or per level beyond ``FIG4_MARKER_LINES`` markers),
     the joint-error estimate of the rotations [deg] with its bound, and of the root's translation [mm]."""
     idx = _controlled(result, trial)
-    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True, height_ratios=(3, 3, 1.4),
-                                     layout="constrained")
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True, height_ratios=(3, 3, 1.4))
     f = _frames(result)
     t = result.time[f]
     if len(idx) <= FIG4_MARKER_LINES:
@@ -187,7 +253,7 @@ def plot_errors(result, trial: int = 0):
     a1.set_ylabel("marker error [mm]")
     a1.set_yscale("log")
     a1.grid(alpha=0.3, which="both")
-    a1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.08, 1.0))
+    a1.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.0)
     rot = [j for j, n in enumerate(result.dof_names) if n not in ROOT_SLIDES]
     slides = [j for j, n in enumerate(result.dof_names) if n in ROOT_SLIDES]
     dq = result.dq[trial, f]
@@ -213,16 +279,25 @@ def plot_errors(result, trial: int = 0):
     b2.set_ylabel("bound [deg]")
     a2.grid(alpha=0.3)
     lines = a2.get_lines() + b2.get_lines()
-    a2.legend(lines, [ln.get_label() for ln in lines], fontsize=7, loc="upper left", bbox_to_anchor=(1.08, 1.0))
+    a2.legend(lines, [ln.get_label() for ln in lines], fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.0)
     a3.set_ylabel("root [mm]")
     a3.grid(alpha=0.3)
     if slides:
-        a3.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.08, 1.0))
+        a3.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), borderaxespad=0.0)
     a3.set_xlabel("time [s]")
     flagged = _shade_flagged((a1, a2, a3), result, trial)
     fig.suptitle("Error margins (" + _title(result, trial) + ")" + _flag_note(flagged), fontsize=10)
-    fig.text(0.01, -0.01, "Joint errors are the estimate Δq = J̄⊗ Δx⊗ (eq. 14-17); the bound's norm "
-             "runs over every DoF (rad and m); the axes stop at the 99.5th percentile. " + BOUND_NOTE, fontsize=7, ha="left", va="top", wrap=True)
+    note = ("Joint errors are the estimate Δq = J̄⊗ Δx⊗ (eq. 14-17); the bound's norm runs over every DoF "
+            "(rad and m); the axes stop at the 99.5th percentile. " + BOUND_NOTE)
+    width, height = fig.get_size_inches()
+    caption = fig.text(0.1 / width, 0.08 / height, textwrap.fill(note, 140), fontsize=7, ha="left", va="bottom")
+    legends = [ax.get_legend() for ax in (a1, a2, a3)]
+    beside = _ylabel_space(b2) + 0.1  # legends right of the bound's tick labels and label
+    aw = _layout(fig, [[a1], [a2], [a3]], right=beside + max(map(_legend_width, legends)) + 0.1, hgap=0.2,
+                 below=_lines_height(fig, caption) + 0.12)
+    for ax, leg in zip((a1, a2, a3), legends):
+        if leg is not None:
+            leg.set_bbox_to_anchor((1.0 + beside / aw, 1.0), transform=ax.transAxes)
     return fig
 
 
