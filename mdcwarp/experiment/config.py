@@ -63,6 +63,7 @@ class DataConf:
     static: Any = None  # static trial for scaling (default: the first frames); with data.paths also several, matched by folder
     scale: bool = True  # estimate the subject's scaling and register the markers before tracking
     opensim_model: Optional[str] = None  # noqa: UP045  .osim model for OpenSim's IK in the comparison
+    drop_outliers: bool = True  # file data: samples that break their segment's marker distances (swaps, ghosts) become gaps
     register: str = "auto"  # offsets from: static (the static trial only) | motion (then re-registered on the motion's first second) | auto (static when data.static is given)
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from .._warp import available_cores
 from ..control.tasks import ControllerSettings
 from ..data.markerdata import MarkerData
+from ..data.outliers import drop_rigid_outliers
 from ..data.readers import read_markers
 from ..fit.scaling import fit_subject, register_markers, scaled_copy
 from ..fit.synthetic import range_of_motion, tai_chi
@@ -120,6 +121,18 @@ def _trim_unseen(d: MarkerData, names) -> MarkerData:
     return out
 
 
+def segment_groups(model: Model) -> list[list[str]]:
+    """The model's markers grouped by the link that carries them (the rigid bodies of the data)."""
+    groups: dict[int, list[str]] = {}
+    for name, link in zip(model.marker_names, model.marker_link):
+        groups.setdefault(int(link), []).append(name)
+    return list(groups.values())
+
+
+def _without_outliers(dc: DataConf, d: MarkerData, model: Model) -> MarkerData:
+    return drop_rigid_outliers(d, segment_groups(model))[0] if dc.drop_outliers else d
+
+
 def _static_trial(dc: DataConf, motion: MarkerData) -> tuple[MarkerData, str]:
     """The frames the subject is fitted on, and their description: the static trial when given (read
     with the motion's ``data.up``), else the motion's first 10 frames that see the most markers."""
@@ -138,6 +151,8 @@ def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass
     """Scale the subject and place its markers (``data.scale``, ``data.register``); returns the
     model and a record of what the offsets were fitted on (written to the summary and the file)."""
     static, where = _static_trial(dc, motion)
+    if dc.static:
+        static = _without_outliers(dc, static, model)
     register = dc.register
     if register not in ("auto", "static", "motion"):
         raise ValueError(f"data.register={register!r}: use auto (static when data.static is given, else motion), static or motion")
@@ -193,7 +208,7 @@ def _recording_items(cfg: TrackConf, r: Recording) -> tuple[Model, list, list, d
     else:
         if any(seed is not None for seed in data_keys):
             raise ValueError("sweep.seeds applies to synthetic data only (data=tai_chi or data=rom)")
-        data.append(_trim_unseen(data_from_config(dc, base_model), base_model.marker_names))
+        data.append(_without_outliers(dc, _trim_unseen(data_from_config(dc, base_model), base_model.marker_names), base_model))
         missing = [m for m in base_model.marker_names if m not in data[0].labels]
         unmapped = [m for m in data[0].labels if m not in base_model.marker_names]
         if unmapped:
@@ -201,6 +216,7 @@ def _recording_items(cfg: TrackConf, r: Recording) -> tuple[Model, list, list, d
         if missing:
             log.info("model markers (%s) absent from the data: %s", mc.markerset, missing)
         base_model, record = fit_subject_from_config(dc, base_model, data[0], float(mc.mass))
+        record["outlier_samples"] = int(data[0].meta.get("rigid_outliers", 0))
     if any("*" in lv for lv in levels):  # markers=all: every model marker the data contain
         seen = set().union(*({lb for lb, v in zip(d.labels, d.valid.any(0)) if v} for d in data))
         every = [m for m in base_model.marker_names if m in seen]
