@@ -13,10 +13,11 @@ from datetime import date
 
 from omegaconf import OmegaConf
 
+from ..data.outliers import drop_rigid_outliers
 from ..data.readers import read_markers
 from ..fit.scaling import fit_subject, fitted_markerset
 from .config import MarkersetConf
-from .track import model_from_config
+from .track import model_from_config, segment_groups
 
 __all__ = ["run_markerset"]
 
@@ -32,8 +33,10 @@ def run_markerset(cfg, outdir: str) -> str:
     if dc.kind not in ("c3d", "trc") or not path:
         raise ValueError("experiments/markerset.py needs a static trial: data=trc data.path=static.trc (or data=c3d)")
     kw = {"up": dc.up} if dc.up else {}
-    static = read_markers(str(path), **kw)
     generic = model_from_config(mc)
+    static = read_markers(str(path), **kw)
+    if dc.drop_outliers:
+        static = drop_rigid_outliers(static, segment_groups(generic))[0]
     model, fit = fit_subject(generic, static, mass=float(mc.mass), fitted_on=f"static trial {path}")
     base = os.path.splitext(os.path.basename(str(mc.markerset)))[0]
     name = cfg.name or f"{base}_fitted"
