@@ -109,7 +109,7 @@ def test_two_job_multirun_and_gather(tmp_path, launcher):
 
 def test_killed_job_leaves_nothing_complete(tmp_path):
     out = tmp_path / "killed"
-    p = subprocess.Popen([sys.executable, TRACK, "device=cpu", "data.duration=120", "plots=false",
+    p = subprocess.Popen([sys.executable, TRACK, "device=cpu", "data.duration=30", "plots=false",
                           f"hydra.run.dir={out}"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                          start_new_session=True)
     t0 = time.time()
