@@ -112,11 +112,31 @@ def _load_locked(module, device: str) -> None:
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
-def resolve_device(device: str | None = "auto") -> str:
-    """'auto' -> 'cuda:0' when a GPU is present, else 'cpu'; otherwise validate the name."""
+GPU_TRIALS_PER_CORE = 32
+"""``device='auto'`` with a known batch takes the GPU from this many trials per CPU core on. One
+GPU thread carries a trial's whole control step, about 0.7 ms for the paper's subsets on an H100
+whatever the batch up to a thousand trials (a single trial runs at half real time there), while
+one CPU core takes about 21 µs per trial-step: below some 33 trials per core the cores finish
+first. 41 markers shift both sides alike."""
+
+
+def resolve_device(device: str | None = "auto", trials: int | None = None, cores: int | None = None) -> str:
+    """'auto' -> 'cuda:0' when a GPU is present, else 'cpu'; with ``trials`` (the batch) and
+    ``cores`` (the CPU threads it would get, default every available core), 'auto' keeps a batch
+    of fewer than ``GPU_TRIALS_PER_CORE`` trials per core on the CPU, where it runs faster.
+    Otherwise validate the name."""
     init()
     if device in (None, "", "auto"):
-        return "cuda:0" if wp.get_cuda_device_count() > 0 else "cpu"
+        if wp.get_cuda_device_count() == 0:
+            return "cpu"
+        if trials is not None:
+            cores = available_cores() if cores is None else max(1, int(cores))
+            if int(trials) < GPU_TRIALS_PER_CORE * cores:
+                log.info("device=auto: %d trial(s) run on the CPU's %d core(s), faster than on the GPU below %d "
+                         "trials (one GPU thread per trial); device=cuda takes the GPU", int(trials), cores,
+                         GPU_TRIALS_PER_CORE * cores)
+                return "cpu"
+        return "cuda:0"
     device = str(device)
     if device.startswith("cuda"):
         if wp.get_cuda_device_count() == 0:

@@ -294,3 +294,21 @@ def test_threads_setting_is_checked_and_capped():
     rec = Reconstruction(build_human(), tai_chi(duration=0.5), [Trial(TaskSpec())] * 2, device="cpu",
                          sim=SimSettings(threads=8))
     assert rec.threads == 2  # no more threads than trials
+
+
+def test_auto_device_keeps_small_batches_on_the_cpu(monkeypatch):
+    """With a GPU present, device='auto' takes it for a batch of at least GPU_TRIALS_PER_CORE trials
+    per CPU thread, and keeps smaller batches on the CPU (one GPU thread per trial is slower there);
+    a named device is taken as named."""
+    import warp as wp
+
+    from mdcwarp._warp import GPU_TRIALS_PER_CORE, resolve_device
+
+    monkeypatch.setattr(wp, "get_cuda_device_count", lambda: 1)
+    edge = GPU_TRIALS_PER_CORE * 2
+    assert resolve_device("auto", trials=edge - 1, cores=2) == "cpu"
+    assert resolve_device("auto", trials=edge, cores=2) == "cuda:0"
+    assert resolve_device("auto", trials=edge, cores=4) == "cpu"
+    assert resolve_device("auto") == "cuda:0"  # batch unknown: the GPU
+    assert resolve_device("cuda", trials=1, cores=16) == "cuda:0"
+    assert resolve_device("cpu", trials=10**6) == "cpu"

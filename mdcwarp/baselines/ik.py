@@ -59,7 +59,7 @@ class InverseKinematics:
         self.data = [data] if isinstance(data, MarkerData) else list(data)
         self.trials = list(trials)
         self.s = settings or IKSettings()
-        self.device = resolve_device(device)
+        self.device = resolve_device(device, trials=len(self.trials), cores=self.s.threads)
         self.scalar = scalar_type(dtype)
         self.dtype = np_dtype(self.scalar)
         check_same_topology(self.models)

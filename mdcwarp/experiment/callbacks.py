@@ -18,10 +18,15 @@ class WarmKernels(Callback):
     def on_multirun_start(self, config, **kwargs) -> None:
         from omegaconf import OmegaConf
 
+        from .._warp import available_cores
+        from .cli import threads_share
+        from .sweep import expand_trials
         from .track import job_config, model_from_config
         from .warm import warm_kernels
 
         cfg = job_config(OmegaConf.masked_copy(config, [k for k in config if k != "hydra"]))
+        trials = len(expand_trials(cfg.markers.levels, cfg.gains, cfg.sweep)[0])  # the base job's batch
+        cores = cfg.solver.threads or threads_share(available_cores(), dict(config.hydra.launcher))  # a job's share
         secs = warm_kernels(cfg.dtype, cfg.device, model_from_config(cfg.model), cfg.solver.kernel_code,
-                            cfg.solver.fast_math)
+                            cfg.solver.fast_math, trials=trials, cores=cores)
         log.info("kernel cache warm (%s on %s): %.1f s", cfg.dtype, cfg.device, secs)

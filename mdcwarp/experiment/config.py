@@ -122,7 +122,7 @@ class TrackConf:
     data: DataConf = field(default_factory=DataConf)
     solver: SolverConf = field(default_factory=SolverConf)
     sweep: SweepConf = field(default_factory=SweepConf)
-    device: str = "auto"
+    device: str = "auto"  # auto: a GPU when present for batches of >= 32 trials per CPU thread (mdcwarp._warp.GPU_TRIALS_PER_CORE), else the CPU | cpu | cuda[:N]
     dtype: str = "float32"
     plots: bool = True
     plot_trial: int = 0

@@ -8,11 +8,12 @@ __all__ = ["warm_kernels"]
 
 
 def warm_kernels(dtype: str = "float32", device: str = "auto", model=None, kernel_code: str = "auto",
-                 fast_math: bool = True) -> float:
+                 fast_math: bool = True, trials: int | None = None, cores: int | None = None) -> float:
     """Load (compiling if needed) what a job with these settings launches: the step kernels of
     its launch plan (:class:`mdcwarp.sim.LaunchPlan`, for ``model``'s skeleton, default the
-    default human) and the float64 dynamics kernels of the start-posture fit. Returns the seconds
-    it took."""
+    default human) and the float64 dynamics kernels of the start-posture fit, on the device a
+    job of ``trials`` trials on ``cores`` threads resolves ``device`` to. Returns the seconds it
+    took."""
     import warp as wp
 
     from .._warp import init, load_module, resolve_device, scalar_type
@@ -22,7 +23,7 @@ def warm_kernels(dtype: str = "float32", device: str = "auto", model=None, kerne
 
     init()
     t0 = time.perf_counter()
-    dev = resolve_device(device)
+    dev = resolve_device(device, trials=trials, cores=cores)
     model = model or build_human()
     LaunchPlan.of(scalar_type(dtype), dev, model, kernel_code, fast_math).load()
     dyn64 = DK.get(wp.float64)

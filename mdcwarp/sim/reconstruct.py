@@ -64,7 +64,7 @@ class Reconstruction:
         self.trials = list(trials) if trials is not None else [Trial()]
         self.ctrl = controller or ControllerSettings()
         self.sim = sim or SimSettings()
-        self.device = resolve_device(device)
+        self.device = resolve_device(device, trials=len(self.trials), cores=self.sim.threads)
         self.scalar = scalar_type(dtype)
         self.dtype = np_dtype(self.scalar)
         check_same_topology(self.models)
