@@ -7,7 +7,6 @@ import pytest
 from mdcwarp import build_human, tai_chi
 from mdcwarp.data.outliers import drop_rigid_outliers, rigid_outliers
 from mdcwarp.data.readers import read_markers
-from mdcwarp.experiment.track import segment_groups
 
 
 @pytest.fixture(scope="module")
@@ -18,7 +17,7 @@ def model():
 @pytest.mark.parametrize("noise_mm", [0.0, 5.0, 10.0])
 def test_clean_motion_has_no_outlier(model, noise_mm):
     data = tai_chi(duration=6.0, noise_mm=noise_mm, gen_model=model, seed=3)
-    assert rigid_outliers(data, segment_groups(model)).count == 0
+    assert rigid_outliers(data, model.marker_groups).count == 0
 
 
 def test_injected_swap_and_spike_are_found_exactly(model):
@@ -32,9 +31,9 @@ def test_injected_swap_and_spike_are_found_exactly(model):
     truth[200, rwra] = True
     xyz[300:305, lbwt] = np.nan  # a gap is not an outlier (and its partners stay judged)
     faulty = type(data)(data.labels, data.rate, xyz, data.source)
-    found = rigid_outliers(faulty, segment_groups(model))
+    found = rigid_outliers(faulty, model.marker_groups)
     np.testing.assert_array_equal(found.mask, truth)
-    cleaned, _ = drop_rigid_outliers(faulty, segment_groups(model))
+    cleaned, _ = drop_rigid_outliers(faulty, model.marker_groups)
     assert np.isnan(cleaned.xyz[truth]).all() and np.array_equal(cleaned.valid, faulty.valid & ~truth)
     assert np.array_equal(faulty.xyz, xyz, equal_nan=True)  # the input is left as it was
 
@@ -46,10 +45,10 @@ def test_a_marker_that_moves_on_its_segment_all_along_is_left_alone(model):
     i = data.labels.index("LFWT")
     xyz[:, i, 2] += 0.06 * np.sin(2 * np.pi * 1.5 * data.time)  # 6 cm up and down, all the time
     moved = type(data)(data.labels, data.rate, xyz, data.source)
-    assert rigid_outliers(moved, segment_groups(model)).count == 0
+    assert rigid_outliers(moved, model.marker_groups).count == 0
     xyz[400, i, 0] += 0.3  # a 30 cm jump on top of that is still found
     jumped = type(data)(data.labels, data.rate, xyz, data.source)
-    assert rigid_outliers(jumped, segment_groups(model)).frames() == {"LFWT": np.array([400])}
+    assert rigid_outliers(jumped, model.marker_groups).frames() == {"LFWT": np.array([400])}
 
 
 def test_shipped_recordings(shared_data):
@@ -60,9 +59,9 @@ def test_shipped_recordings(shared_data):
                             ("opensim/Hamner/subject02_static.trc", "delaware"), ("bmc/Gait.c3d", "bmc_gait")):
         with pytest.warns(UserWarning) if "Gait" in path or "running" in path else _nothing():
             data = read_markers(str(shared_data / path))
-        assert rigid_outliers(data, segment_groups(build_human(markerset=markerset))).count == 0, path
+        assert rigid_outliers(data, build_human(markerset=markerset).marker_groups).count == 0, path
     data = read_markers(str(shared_data / "cmu/135_02.c3d"))
-    found = rigid_outliers(data, segment_groups(build_human(markerset="cmu41")))
+    found = rigid_outliers(data, build_human(markerset="cmu41").marker_groups)
     assert 0 < found.count < 1e-3 * data.valid.sum()
     frames = found.frames()
     assert set(range(717, 726)) <= set(frames["LFWT"]) and {3877, 3878, 3879} <= set(frames["RWRA"])

@@ -17,7 +17,7 @@ from ..data.outliers import drop_rigid_outliers
 from ..data.readers import read_markers
 from ..fit.scaling import fit_subject, fitted_markerset
 from .config import MarkersetConf
-from .track import model_from_config, segment_groups
+from .track import model_from_config
 
 __all__ = ["run_markerset"]
 
@@ -36,7 +36,7 @@ def run_markerset(cfg, outdir: str) -> str:
     generic = model_from_config(mc)
     static = read_markers(str(path), **kw)
     if dc.drop_outliers:
-        static = drop_rigid_outliers(static, segment_groups(generic))[0]
+        static = drop_rigid_outliers(static, generic.marker_groups)[0]
     model, fit = fit_subject(generic, static, mass=float(mc.mass), fitted_on=f"static trial {path}")
     base = os.path.splitext(os.path.basename(str(mc.markerset)))[0]
     name = cfg.name or f"{base}_fitted"

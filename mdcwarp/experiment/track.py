@@ -121,16 +121,8 @@ def _trim_unseen(d: MarkerData, names) -> MarkerData:
     return out
 
 
-def segment_groups(model: Model) -> list[list[str]]:
-    """The model's markers grouped by the link that carries them (the rigid bodies of the data)."""
-    groups: dict[int, list[str]] = {}
-    for name, link in zip(model.marker_names, model.marker_link):
-        groups.setdefault(int(link), []).append(name)
-    return list(groups.values())
-
-
 def _without_outliers(dc: DataConf, d: MarkerData, model: Model) -> MarkerData:
-    return drop_rigid_outliers(d, segment_groups(model))[0] if dc.drop_outliers else d
+    return drop_rigid_outliers(d, model.marker_groups)[0] if dc.drop_outliers else d
 
 
 def _static_trial(dc: DataConf, motion: MarkerData) -> tuple[MarkerData, str]:

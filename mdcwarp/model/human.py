@@ -198,6 +198,14 @@ class Model:
         return [m for m, o in zip(self.marker_names, self.marker_offset) if not np.all(np.isfinite(o))]
 
     @property
+    def marker_groups(self) -> list[list[str]]:
+        """Marker names grouped by the link that carries them: each group moves as one rigid body."""
+        groups: dict[int, list[str]] = {}
+        for name, link in zip(self.marker_names, self.marker_link):
+            groups.setdefault(int(link), []).append(name)
+        return list(groups.values())
+
+    @property
     def total_mass(self) -> float:
         return float(self.link_mass.sum())
 
