@@ -25,7 +25,7 @@ class WarmKernels(Callback):
         from .warm import warm_kernels
 
         cfg = job_config(OmegaConf.masked_copy(config, [k for k in config if k != "hydra"]))
-        trials = len(expand_trials(cfg.markers.levels, cfg.gains, cfg.sweep)[0])  # the base job's batch
+        trials = len(expand_trials(cfg.markers.levels, cfg.gains, cfg.sweep)[0])  # one recording of the base job (several multiply it)
         cores = cfg.solver.threads or threads_share(available_cores(), dict(config.hydra.launcher))  # a job's share
         secs = warm_kernels(cfg.dtype, cfg.device, model_from_config(cfg.model), cfg.solver.kernel_code,
                             cfg.solver.fast_math, trials=trials, cores=cores)

@@ -13,11 +13,10 @@ from datetime import date
 
 from omegaconf import OmegaConf
 
-from ..data.outliers import drop_rigid_outliers
 from ..data.readers import read_markers
 from ..fit.scaling import fit_subject, fitted_markerset
 from .config import MarkersetConf
-from .track import model_from_config
+from .track import model_from_config, without_outliers
 
 __all__ = ["run_markerset"]
 
@@ -34,9 +33,7 @@ def run_markerset(cfg, outdir: str) -> str:
         raise ValueError("experiments/markerset.py needs a static trial: data=trc data.path=static.trc (or data=c3d)")
     kw = {"up": dc.up} if dc.up else {}
     generic = model_from_config(mc)
-    static = read_markers(str(path), **kw)
-    if dc.drop_outliers:
-        static = drop_rigid_outliers(static, generic.marker_groups)[0]
+    static = without_outliers(dc, read_markers(str(path), **kw), generic)
     model, fit = fit_subject(generic, static, mass=float(mc.mass), fitted_on=f"static trial {path}")
     base = os.path.splitext(os.path.basename(str(mc.markerset)))[0]
     name = cfg.name or f"{base}_fitted"

@@ -121,7 +121,8 @@ def _trim_unseen(d: MarkerData, names) -> MarkerData:
     return out
 
 
-def _without_outliers(dc: DataConf, d: MarkerData, model: Model) -> MarkerData:
+def without_outliers(dc: DataConf, d: MarkerData, model: Model) -> MarkerData:
+    """``d`` with the samples that break ``model``'s rigid marker groups as gaps (``data.drop_outliers``)."""
     return drop_rigid_outliers(d, model.marker_groups)[0] if dc.drop_outliers else d
 
 
@@ -144,7 +145,7 @@ def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass
     model and a record of what the offsets were fitted on (written to the summary and the file)."""
     static, where = _static_trial(dc, motion)
     if dc.static:
-        static = _without_outliers(dc, static, model)
+        static = without_outliers(dc, static, model)
     register = dc.register
     if register not in ("auto", "static", "motion"):
         raise ValueError(f"data.register={register!r}: use auto (static when data.static is given, else motion), static or motion")
@@ -200,7 +201,7 @@ def _recording_items(cfg: TrackConf, r: Recording) -> tuple[Model, list, list, d
     else:
         if any(seed is not None for seed in data_keys):
             raise ValueError("sweep.seeds applies to synthetic data only (data=tai_chi or data=rom)")
-        data.append(_without_outliers(dc, _trim_unseen(data_from_config(dc, base_model), base_model.marker_names), base_model))
+        data.append(without_outliers(dc, _trim_unseen(data_from_config(dc, base_model), base_model.marker_names), base_model))
         missing = [m for m in base_model.marker_names if m not in data[0].labels]
         unmapped = [m for m in data[0].labels if m not in base_model.marker_names]
         if unmapped:
