@@ -16,15 +16,21 @@ from mdcwarp.sim import Reconstruction, SimSettings, Trial
 from mdcwarp.types import STATUS_DIVERGED, STATUS_OK
 
 
+@pytest.fixture(scope="module")
+def reference_cutoffs():
+    """Residual analysis of the noise-free tai chi and of 0.5 mm noise (the same for every case)."""
+    return residual_cutoff(tai_chi(duration=10.0, noise_mm=0.0)), residual_cutoff(tai_chi(duration=10.0, noise_mm=0.5, seed=3))
+
+
 @pytest.mark.parametrize("noise_mm", [2.0, 5.0, 10.0])
-def test_noise_estimate_matches_the_noise_put_in(noise_mm):
+def test_noise_estimate_matches_the_noise_put_in(noise_mm, reference_cutoffs):
     """Residual analysis recovers the standard deviation of the noise added to the synthetic
     markers (known truth) within 10 %, and picks a lower cut-off for more noise."""
     fc, noise = residual_cutoff(tai_chi(duration=10.0, noise_mm=noise_mm, seed=3))
     assert abs(1e3 * noise - noise_mm) < 0.1 * noise_mm, (noise, noise_mm)
-    fc0, noise0 = residual_cutoff(tai_chi(duration=10.0, noise_mm=0.0))
+    (fc0, noise0), (fc_low, _) = reference_cutoffs
     assert fc0 is None and 1e3 * noise0 < 0.1  # noise-free: interpolated, not filtered
-    assert fc < residual_cutoff(tai_chi(duration=10.0, noise_mm=0.5, seed=3))[0]
+    assert fc < fc_low
 
 
 def test_damped_task_accelerations_do_not_depend_on_body_mass():
