@@ -3,7 +3,7 @@ side by side with mujoco_warp's smooth-dynamics chain and step (same process, sa
 
 Prints JSON lines (one per configuration) and a table. Usage:
     python benchmarks/gpu_throughput.py [--device cuda:0] [--trials 64 1024 8192 32768 131072]
-        [--block-dim auto 32 64 128 256]
+        [--block-dim auto 32 64 128 256] [--lanes auto 1 32]
         [--repeats 5] [--no-mujoco-warp] [--frames 4] [--stages] [--split]
         [--kernel-code auto|native|generic ...] [--fast-math on off] [--trial-pad 160] [--instances 3]
 
@@ -13,7 +13,7 @@ fused; ``--split`` adds the other launch mode. ``--stages`` adds ``dmc_stage`` r
 of each of the four production kernels (dynamics terms; task levels; posture and torque;
 recording and integration), measured by Warp's kernel timing on plain launches. Every line names
 the ``card``, the ``commit`` and the throughput settings (``kernel_code``, ``fast_math``,
-``trial_pad``, ``block_dim``).
+``trial_pad``, ``block_dim``, ``lanes``: threads per trial of the task levels).
 """
 
 from __future__ import annotations
@@ -80,11 +80,14 @@ def _reconstruction(device, T, levels, frames, data, kernel_code, fast_math, tri
 
 
 def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=None, split=None, kernel_code="auto",
-             fast_math=True, trial_pad=TRIAL_PAD):
+             fast_math=True, trial_pad=TRIAL_PAD, lanes=None):
     """ns per trial-step of the whole step, launched as the run launches it (``split`` None) or in
     the other mode, ``frames`` capture frames per timed launch (one CUDA graph on a GPU), in blocks
-    of ``block_dim`` threads (None: the run's, sized to the batch)."""
+    of ``block_dim`` threads (None: the run's, sized to the batch), the task levels with ``lanes``
+    threads per trial (None: the run's)."""
     model, rec = _reconstruction(device, T, levels, frames, data, kernel_code, fast_math, trial_pad)
+    if lanes is not None and hasattr(rec.plan, "lanes"):
+        rec.plan = dataclasses.replace(rec.plan, lanes=int(lanes))
     block_dim = rec.plan.block_dim if block_dim is None else int(block_dim)
     # compile what this configuration launches (only that), before timing
     dataclasses.replace(rec.plan, block_dim=block_dim).load(split)
@@ -105,7 +108,7 @@ def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=None, spl
                 markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=med / (nsteps * T),
                 min_s_per_trial_step=best / (nsteps * T), trial_steps_per_s=nsteps * T / med,
                 bytes_per_trial=mem / T, steps_per_launch=nsteps, graph=graph is not None, diverged=int((st == STATUS_DIVERGED).sum()),
-                repeats=repeats, block_dim=block_dim)
+                repeats=repeats, block_dim=block_dim, lanes=getattr(rec.plan, "lanes", 1) if split else 1)
 
 
 def dmc_stages(device, T, levels, name, repeats, frames, data, block_dim=None, kernel_code="auto", fast_math=True,
@@ -124,15 +127,16 @@ def dmc_stages(device, T, levels, name, repeats, frames, data, block_dim=None, k
         rec.step(nsteps, block_dim, True)
     results = wp.timing_end()
     total = {k: 0.0 for k in SPLIT_KERNELS}
-    for r in results:
-        for k in SPLIT_KERNELS:
-            if k in r.name:
-                total[k] += 1e-3 * r.elapsed  # ms -> s
+    for r in results:  # the task levels of a small batch run as the lanes kernel
+        k = "split_levels_kernel" if "split_levels_lanes_kernel" in r.name else \
+            next((k for k in SPLIT_KERNELS if k in r.name), None)
+        if k is not None:
+            total[k] += 1e-3 * r.elapsed  # ms -> s
     per = repeats * nsteps * T
     return [dict(bench="dmc_stage", stage=k, kernel_code=rec.kernel_code, fast_math=rec.fast_math,
                  trial_pad=trial_pad, hierarchy=name, device=rec.device, dtype="float32", trials=T, dof=model.n,
                  markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=total[k] / per,
-                 repeats=repeats, block_dim=block_dim) for k in SPLIT_KERNELS]
+                 repeats=repeats, block_dim=block_dim, lanes=getattr(rec.plan, "lanes", 1)) for k in SPLIT_KERNELS]
 
 
 def mujoco_warp_anchor(device, T, repeats, steps=20):
@@ -199,6 +203,8 @@ def main(argv=None):
     p.add_argument("--only", default=None, help="comma list of benches to run")
     p.add_argument("--block-dim", nargs="+", default=["auto"],
                    help="thread-block sizes of the step kernels; 'auto': the run's, sized to the batch")
+    p.add_argument("--lanes", nargs="+", default=["auto"],
+                   help="threads per trial of the split task levels; 'auto': the run's, chosen by batch size")
     p.add_argument("--stages", action="store_true", help="also time each production kernel (where the time goes)")
     p.add_argument("--split", action="store_true", help="also time the other launch mode (fused / four kernels per "
                    "control step) than the one Reconstruction.run uses for the kernels")
@@ -244,9 +250,10 @@ def main(argv=None):
                     for bd in block_dims:
                         for inst in range(a.instances):
                             for pad in a.trial_pad:
-                                r = dmc_step(dev, T, levels, name, a.repeats, a.frames, data, bd, kernel_code=tc,
-                                             fast_math=fm, trial_pad=pad)
-                                emit(dict(r, instance=inst) if a.instances > 1 else r)
+                                for ln in (None if x == "auto" else int(x) for x in a.lanes):
+                                    r = dmc_step(dev, T, levels, name, a.repeats, a.frames, data, bd, kernel_code=tc,
+                                                 fast_math=fm, trial_pad=pad, lanes=ln)
+                                    emit(dict(r, instance=inst) if a.instances > 1 else r)
                     if a.split:  # the other mode than the one run() uses for these kernels
                         emit(dmc_step(dev, T, levels, name, a.repeats, a.frames, data, first_bd,
                                       split=tc == "generic" or trial_major(dev), kernel_code=tc, fast_math=fm))
@@ -268,6 +275,7 @@ def main(argv=None):
             (" native" if r.get("kernel_code") == "native" else "") + (" fast" if r.get("fast_math") else "")
         label += f" #{r['instance']}" if "instance" in r else ""
         label += f" b{r['block_dim']}" if r.get("block_dim") else ""
+        label += f" l{r['lanes']}" if r.get("lanes", 1) > 1 else ""
         label += f" {r['diverged']} DIVERGED" if r.get("diverged") else ""  # frozen trials skip the work
         print(f"{label:28s} {r.get('hierarchy', ''):9s} {r['trials']:7d} {1e9 * r['median_s_per_trial_step']:12.1f}   {rat}")
     groups = {}

@@ -173,6 +173,8 @@ def _structs(scalar):
         nsup: wp.array(dtype=wp.int32)  # (T,) support size
         nsat: wp.array(dtype=wp.int32)  # (T,) the first nsat support DoFs are saturated: U[:nsat] spans them exactly
         nb: wp.array(dtype=wp.int32)  # (T,) basis size (rank taken by the tasks)
+        nr: wp.array(dtype=wp.int32)  # (T,) rows of the range level (lane 0 builds them, the block's lanes read the count)
+        err2: wp.array2d(dtype=scalar)  # (T, R) squared error [m^2] of each marker of the level being built
         dx2: wp.array(dtype=scalar)  # (T,) ||Dx_x||^2 [m^2]
 
     # ------------------------------------------------------------------ step (goals, state, record)

@@ -102,3 +102,26 @@ def test_block_size_changes_nothing():
         rec.step(3 * rec.spf, block_dim=bd)
         q[bd] = rec.state.q.numpy()
     assert np.all(np.isfinite(q[32])) and np.array_equal(q[32], q[256])
+
+
+def test_lanes_change_nothing():
+    """The task levels of a small batch run with one trial per block of lanes, which share each
+    level's rows (the launch plan's choice below 8 trials per multiprocessor): the state, the
+    recorded markers and the level figures are bit-identical to one thread per trial, for the
+    paper's subsets, 41 markers in 7 levels and the range level (absurd gains bring its rows)."""
+    import dataclasses
+
+    model = build_human()
+    data = tai_chi(duration=1.0, device="cuda:0")
+    trials = [Trial(TaskSpec(kp=kp, kv=2 * kp ** 0.5)) for kp in (100, 400)] + \
+        [Trial(TaskSpec(levels=FULL41, kp=kp, kv=2 * kp ** 0.5)) for kp in (100, 400)] + [Trial(TaskSpec(kp=4e8, kv=1e5))]
+    out = {}
+    for lanes in (1, 32):
+        rec = Reconstruction(model, data, trials, device="cuda:0", dtype="float32", sim=SimSettings(settle=0.0))
+        assert rec.plan.lanes == 32  # 5 trials: a small batch
+        rec.plan = dataclasses.replace(rec.plan, lanes=lanes)
+        rec.step(4 * rec.spf)
+        out[lanes] = [a.numpy().copy() for a in (rec.state.q, rec.rec.x, rec.rec.cond, rec.rec.level_err, rec.rec.bound)]
+    assert np.all(np.isfinite(out[1][0]))
+    for a, b in zip(out[1], out[32]):
+        np.testing.assert_array_equal(a, b)

@@ -187,7 +187,7 @@ def _loop_kernel(scalar, native):
         dot_out[t] = C.dot_sup(a[t], b[t], sup[t], k0, ns)
         C.sub_sup(y1[t], cf, a[t], sup[t], k0, ns)
         C.add2_sup(y2[t], cf, b[t], -cf, a[t], sup[t], k0, ns)
-        C.mgs_rows(Jr[t], r, p, rn[t], Rk[t], b[t], sup[t], ulo, uhi, lo[t], hi[t], book)
+        C.mgs_rows(Jr[t], r, p, rn[t], Rk[t], b[t], sup[t], ulo, uhi, lo[t], hi[t], book, 0, 1)
         C.proj_off(py[t], V[t], a0, a1, sup[t], k0, ns)
         C.cholesky(G[t], Lc[t], k, lam2)
         C.cho_solve(Lc[t], k, xs[t])

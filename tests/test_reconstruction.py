@@ -199,20 +199,37 @@ def test_realtime_one_trial(paper_run):
 
 def test_split_step_equals_fused_step():
     """The step as four kernels per control step (the GPU's launch plan) gives the same numbers as
-    the fused launch."""
+    the fused launch, bit for bit, and so does its task-level kernel with the lanes of a thread
+    block sharing each trial's level rows (the GPU's plan for small batches; here four lanes as
+    cooperative CPU fibers, whose barriers interleave them). A third trial with absurd gains
+    brings in the range level's rows."""
+    import dataclasses
+
+    import warp as wp
+
     model = build_human()
     data = tai_chi(duration=1.0)
     levels = yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]
+    trials = [Trial(TaskSpec()), Trial(TaskSpec(levels=levels)), Trial(TaskSpec(kp=4e8, kv=1e5))]
     out = []
-    for split in (False, True):
-        rec = Reconstruction(model, data, [Trial(TaskSpec()), Trial(TaskSpec(levels=levels))], device="cpu",
-                             dtype="float64", sim=SimSettings(settle=0.0, chunk=4))
-        rec.step(3 * rec.spf, split=split)
-        out.append((rec.state.q.numpy().copy(), rec.rec.q.numpy().copy(), rec.rec.bound.numpy().copy()))
+    for split, lanes in ((False, 1), (True, 1), (True, 4)):
+        rec = Reconstruction(model, data, trials, device="cpu", dtype="float64", sim=SimSettings(settle=0.0, chunk=4))
+        rec.plan = dataclasses.replace(rec.plan, lanes=lanes)
+        was = wp.config.enable_cpu_blocks
+        wp.config.enable_cpu_blocks = lanes > 1
+        try:
+            rec.step(3 * rec.spf, split=split)
+        finally:
+            wp.config.enable_cpu_blocks = was
+        out.append((rec.state.q.numpy().copy(), rec.rec.q.numpy().copy(), rec.rec.bound.numpy().copy(),
+                    rec.rec.cond.numpy().copy(), rec.rec.level_err.numpy().copy(), rec.cwork.nr.numpy()[:3].copy()))
     for other in out[1:]:
-        for a, b in zip(out[0], other):
+        for a, b in zip(out[0][:3], other[:3]):
             np.testing.assert_array_equal(a, b)
+    for a, b in zip(out[1][3:], out[2][3:]):  # the recorded level figures of the two split launches
+        np.testing.assert_array_equal(a, b)
     assert np.isfinite(out[0][2]).all() and np.abs(out[0][0]).max() > 0
+    assert out[2][5][2] > 0  # the range level had rows
 
 
 @pytest.mark.parametrize("root,levels", [("floating", "paper"), ("floating", "full41")])
@@ -329,6 +346,17 @@ def test_gpu_blocks_spread_small_batches_over_every_multiprocessor():
             assert bd in BLOCK_DIMS
             fills = [b for b in BLOCK_DIMS if -(-trials // b) >= sms]
             assert bd == (max(fills) if fills else min(BLOCK_DIMS)), (trials, sms, bd)
+
+
+def test_small_batches_share_each_trial_between_lanes():
+    """The task levels' threads per trial on a GPU: a warp's worth while the batch puts at most
+    8 trials on each multiprocessor, one thread above (and wherever the GPU or batch is unknown)."""
+    from mdcwarp.sim.plan import LEVEL_LANES, level_lanes
+
+    assert level_lanes(None, 132) == level_lanes(64, None) == 1
+    for sms in (1, 46, 132):
+        for trials in (1, 64, 8 * sms, 8 * sms + 1, 32768):
+            assert level_lanes(trials, sms) == (LEVEL_LANES if trials <= 8 * sms else 1), (trials, sms)
 
 
 def test_forearm_ranges_by_default_brake_a_runaway():

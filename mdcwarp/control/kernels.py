@@ -1,4 +1,4 @@
-"""Warp functions of the prioritized operational-space controller (one trial per thread).
+"""Warp functions of the prioritized operational-space controller (one trial per thread, or per block).
 
 The hierarchy is resolved in acceleration form, equivalent to the torque form of the paper with
 full model compensation (see ARCHITECTURE.md §1): for each level k, in priority order,
@@ -52,14 +52,13 @@ import warp as wp
 
 from .. import native
 from .._warp import per_scalar
-from ..dynamics.factor import whiten_row1
-from ..dynamics.joints import ball_coordinates, dof_difference
-from ..types import BALL, POSTURE_JOINT, structs
+from ..dynamics.joints import dof_difference
+from ..types import POSTURE_JOINT, structs
 from . import linalg
 from .linalg import GENERIC_LOOPS, dot_rows, jacobi_eigvals
 
 __all__ = ["get", "FUNCTIONS", "JACOBI_TOL", "add_path", "begin", "servo", "finish", "error_estimate", "project_off_basis",
-           "damping", "resolve_level", "joint_limit_level", "posture"]
+           "damping", "resolve_level", "posture"]
 
 
 @wp.func
@@ -183,9 +182,9 @@ def damping(piv2: Any, ref: Any, sr_damp: Any, sr_threshold: Any):
 
 
 @wp.func
-def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jacobi_tol: Any,
-                  dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
-                  cho_solve: wp.Function, gram_rhs: wp.Function):
+def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jacobi_tol: Any, lane: int, lanes: int,
+                  sync: wp.Function, dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function,
+                  cholesky: wp.Function, cho_solve: wp.Function, gram_rhs: wp.Function):
     """Resolve one level whose r whitened rows, eacc, epos and rn (the rows' squared norms,
     raw Lambda^-1 diagonal) are in place.
 
@@ -194,9 +193,15 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
     rows on them (J~_{k|<k} = R^T U~^T); rows whose residual falls below sr_eps x the level's
     largest raw Lambda^-1 diagonal add no direction. The level's share of z is the damped
     least-squares solution U~ (R R^T + lambda^2)^-1 R e. Returns (condition number of the kept
-    part of Lambda^-1_{k|<k} (only when ``report``), rank added). ``jacobi_tol``: the eigenvalue
-    iteration's tolerance (``JACOBI_TOL``); the loops and solves: the build's (``control.linalg``
-    or ``native.loop_funcs``)."""
+    part of Lambda^-1_{k|<k} (only when ``report``, on lane 0), rank added). ``jacobi_tol``: the
+    eigenvalue iteration's tolerance (``JACOBI_TOL``); the loops and solves: the build's
+    (``control.linalg`` or ``native.loop_funcs``).
+
+    ``lanes`` threads of one block may resolve the level together (``lane`` = 0..lanes-1, all
+    calling with the same arguments; ``sync`` is the block's barrier): the projections and the
+    Gram-Schmidt updates, one row per lane at a time, are the level's parallel work; lane 0 takes
+    the serial remainder (basis vectors, the small solves, the bookkeeping). Each row is updated
+    in the order one thread would update it, so the result does not depend on ``lanes``."""
     zero = type(tasks.sr_eps)(0.0)
     one = type(tasks.sr_eps)(1.0)
     tiny = type(tasks.sr_eps)(1e-30)
@@ -214,23 +219,25 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
     nb0 = c.nb[t]
     if nb0 >= n:  # the higher levels took every direction: nothing is left for this one
         r = 0
-    # prioritized rows J~_{k|<k}: off the higher levels' basis (project_off_basis, all rows
-    # against one basis vector at a time); rows and basis vectors carry the range of support
-    # positions outside which they are zero, and only positions >= k0 remain
+    # prioritized rows J~_{k|<k}: off the higher levels' basis (project_off_basis, one basis
+    # vector at a time); rows and basis vectors carry the range of support positions outside
+    # which they are zero, and only positions >= k0 remain
     rlo = c.rlo[t]
     rhi = c.rhi[t]
     ulo = c.ulo[t]
     uhi = c.uhi[t]
-    for a in range(r):
+    for a in range(lane, r, lanes):
         for kk in range(rlo[a], wp.min(rhi[a], k0)):
             Jr[a, sup[kk]] = zero
         rlo[a] = wp.max(rlo[a], k0)
     for b in range(k0, nb0):
-        mgs_rows(Jr, r, -1, rn, rn, U[b], sup, wp.max(ulo[b], k0), uhi[b], rlo, rhi, 0)
-    for a in range(r):
+        mgs_rows(Jr, r, -1, rn, rn, U[b], sup, wp.max(ulo[b], k0), uhi[b], rlo, rhi, 0, lane, lanes)
+    for a in range(lane, r, lanes):
         rn[a] = zero
         if rlo[a] < rhi[a]:
             rn[a] = dot_sup(Jr[a], Jr[a], sup, rlo[a], rhi[a])
+    if lanes > 1:
+        sync()
     cut = wp.max(tasks.sr_eps * ref, tiny)
     Rc = c.Rc[t]
     k = int(0)
@@ -248,19 +255,25 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
         phi = rhi[p]
         sq = wp.sqrt(dot_sup(Jr[p], Jr[p], sup, plo, phi))  # exact norm of the pivot (rn is downdated)
         Un = U[nb0 + k]
-        for i in range(n):  # every entry (the consumers read all n): zero outside the row's range
-            Un[i] = zero
-        for kk in range(plo, phi):
-            Un[sup[kk]] = Jr[p, sup[kk]] / sq
-        ulo[nb0 + k] = plo
-        uhi[nb0 + k] = phi
-        Rc[k, p] = sq
+        if lane == 0:
+            for i in range(n):  # every entry (the consumers read all n): zero outside the row's range
+                Un[i] = zero
+            for kk in range(plo, phi):
+                Un[sup[kk]] = Jr[p, sup[kk]] / sq
+            ulo[nb0 + k] = plo
+            uhi[nb0 + k] = phi
+            Rc[k, p] = sq
         piv2 = wp.min(piv2, sq * sq)
-        rn[p] = zero  # the pivot row is not read again (the level clears its rows at the end)
-        mgs_rows(Jr, r, p, rn, Rc[k], Un, sup, plo, phi, rlo, rhi, 1)
+        if lanes > 1:
+            sync()
+        mgs_rows(Jr, r, p, rn, Rc[k], Un, sup, plo, phi, rlo, rhi, 1, lane, lanes)
+        if p % lanes == lane:
+            rn[p] = zero  # the pivot row is not read again (the level clears its rows at the end)
+        if lanes > 1:
+            sync()
         k += 1
     cond = zero
-    if k > 0:
+    if k > 0 and lane == 0:
         G = c.G[t]
         E = c.E[t]
         Vm = c.V[t]
@@ -304,113 +317,20 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
             cond = smax / wp.max(smin, smax * type(tasks.sr_eps)(1e-16))
     # leave the rows all zero for the next level (every write to them was inside their
     # ranges): the marker rows are then built without clearing all n entries first
-    for a in range(r_all):
+    for a in range(lane, r_all, lanes):
         for kk in range(c.rlo[t, a], c.rhi[t, a]):
             Jr[a, sup[kk]] = zero
-    c.nb[t] = nb0 + k
-    if nb0 + k == ns:  # the tasks so far span every support coordinate
-        c.nsat[t] = ns
-    ep2 = zero
-    for a in range(r_all):
-        ep2 += c.epos[t, a] * c.epos[t, a]
-    c.dx2[t] = c.dx2[t] + ep2
+    if lane == 0:
+        c.nb[t] = nb0 + k
+        if nb0 + k == ns:  # the tasks so far span every support coordinate
+            c.nsat[t] = ns
+        ep2 = zero
+        for a in range(r_all):
+            ep2 += c.epos[t, a] * c.epos[t, a]
+        c.dx2[t] = c.dx2[t] + ep2
+    if lanes > 1:
+        sync()
     return cond, k
-
-
-@wp.func
-def range_target(value: Any, rate: Any, lo: Any, hi: Any, margin: Any, lookahead: Any):
-    """The bound ``value`` is held at (``margin`` inside it) when the coordinate is beyond it, or
-    heading for it and due within the margin of it in ``lookahead`` [s] at its ``rate``; else
-    ``value`` (no row: motion inside the range is untouched). The lookahead is the time constant
-    of the row's critically damped brake, which then stops it at the bound instead of past it."""
-    target = value
-    ahead = value + rate * lookahead
-    if (rate < type(rate)(0.0) and ahead < lo + margin) or value < lo:
-        target = lo + margin
-    if (rate > type(rate)(0.0) and ahead > hi - margin) or value > hi:
-        target = hi - margin
-    return target
-
-
-@wp.func
-def range_row(mdl: Any, t: int, c: Any, Lt: Any, Jr: Any, r: int, leaf: int, acc: Any, dot_sup: wp.Function):
-    """Finish range row r, whose joint-space entries lie on the path of DoF ``leaf``, asking for
-    the coordinate acceleration ``acc``: whiten it, add its path to the support and scale it to
-    unit norm (its target with it), so that the level's relative rank cut-off and damping treat
-    a light hand's row and a heavy thigh's alike."""
-    whiten_row1(mdl, Lt, leaf, Jr, r)
-    plo, phi = add_path(mdl, t, c, leaf)
-    c.rlo[t, r] = plo
-    c.rhi[t, r] = phi
-    nrm2 = dot_sup(Jr[r], Jr[r], c.sup[t], 0, c.nsup[t])
-    s = type(acc)(1.0) / wp.sqrt(wp.max(nrm2, type(acc)(1e-30)))
-    for kk in range(plo, phi):
-        j = c.sup[t, kk]
-        Jr[r, j] = Jr[r, j] * s
-    c.eacc[t, r] = acc * s - dot_sup(Jr[r], c.z[t], c.sup[t], 0, c.nsup[t])
-    c.epos[t, r] = type(acc)(0.0)
-    c.rn[t, r] = dot_sup(Jr[r], Jr[r], c.sup[t], 0, c.nsup[t])
-
-
-@wp.func
-def joint_limit_level(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any),
-                      w: Any, c: Any, tasks: Any, jacobi_tol: Any, dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
-                      cho_solve: wp.Function, gram_rhs: wp.Function):
-    """Top level, the anatomical ranges as inequalities: a coordinate beyond a bound, or heading
-    for it within ``jl_margin`` or 2 / jl_kv seconds of it (``range_target``), gets a row braking
-    it onto the bound less the margin
-    (c_dd* = jl_kp (bound - c) - jl_kv c_d); elsewhere it has no row, so motion inside the
-    range is untouched. Hinges and slides are their own coordinate; a ball's three coordinates
-    (its sequence of axes) come from its quaternion, their rows from ball_coordinates; near the
-    sequence's gimbal pose (|c2| > 75 degrees) the outer two are left free (undefined there),
-    the middle one is kept.
-    Loops and solves: the build's, as in ``resolve_level``."""
-    zero = type(tasks.sr_eps)(0.0)
-    n = mdl.n
-    R = c.Jr.shape[1]
-    Lt = w.L[t]
-    Jr = c.Jr[t]
-    qt = q[t]
-    r = int(0)
-    look = zero  # the brake's time constant 1/omega = 2/kv (kp = kv^2/4: critically damped)
-    if tasks.jl_kv > zero:
-        look = type(zero)(2.0) / tasks.jl_kv
-    for i in range(n):
-        if mdl.jtype[i] == BALL:  # a ball's orientation has no interval per DoF
-            continue
-        qi = qt[mdl.qadr[i]]
-        target = range_target(qi, qd[t, i], mdl.q_lower[i], mdl.q_upper[i], tasks.jl_margin, look)
-        if target != qi and r < R:
-            for k in range(n):
-                Jr[r, k] = zero
-            Jr[r, i] = type(tasks.sr_eps)(1.0)
-            range_row(mdl, t, c, Lt, Jr, r, i, tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i], dot_sup)
-            r += 1
-    unbounded = type(zero)(1e30)  # below the bounds upload_models gives a coordinate it leaves free
-    for b in range(mdl.nball):
-        d = mdl.ball_dof[b]
-        lo = mdl.ball_lower[b]
-        hi = mdl.ball_upper[b]
-        if wp.max(wp.max(lo[0], lo[1]), lo[2]) < -unbounded and wp.min(wp.min(hi[0], hi[1]), hi[2]) > unbounded:
-            continue  # a ball the range task leaves free (``ControllerSettings.joint_limits``)
-        cv, rows, cb = ball_coordinates(mdl, b, qt)
-        for k in range(3):
-            if k != 1 and cb < type(cb)(0.25):
-                continue
-            rate = zero
-            for j in range(3):
-                rate += rows[k, j] * qd[t, d + j]
-            target = range_target(cv[k], rate, lo[k], hi[k], tasks.jl_margin, look)
-            if target != cv[k] and r < R:
-                for j in range(n):
-                    Jr[r, j] = zero
-                for j in range(3):
-                    Jr[r, d + j] = rows[k, j]
-                range_row(mdl, t, c, Lt, Jr, r, d + 2, tasks.jl_kp * (target - cv[k]) - tasks.jl_kv * rate, dot_sup)
-                r += 1
-    if r > 0:
-        resolve_level(mdl, t, r, c, tasks, 0, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve,
-                      gram_rhs)
 
 
 @wp.func
@@ -476,8 +396,7 @@ def posture(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any
 
 
 FUNCTIONS = tuple(getattr(linalg, n) for n in linalg.__all__ if n != "GENERIC_LOOPS") + (
-    add_path, begin, servo, finish, error_estimate, project_off_basis, damping, resolve_level, range_target, range_row, joint_limit_level,
-    posture)
+    add_path, begin, servo, finish, error_estimate, project_off_basis, damping, resolve_level, posture)
 """Every controller function (``get`` returns them with the build's loops and solves)."""
 
 JACOBI_TOL = {wp.float32: 1e-13, wp.float64: 1e-28}

@@ -12,7 +12,20 @@ from typing import Any
 
 import warp as wp
 
-__all__ = ["dot_rows", "dot_sup", "sub_sup", "add2_sup", "mgs_rows", "proj_off", "jacobi_eigvals", "cholesky", "gram_rhs", "cho_solve", "GENERIC_LOOPS"]
+__all__ = ["block_sync", "no_sync", "dot_rows", "dot_sup", "sub_sup", "add2_sup", "mgs_rows", "proj_off", "jacobi_eigvals", "cholesky", "gram_rhs", "cho_solve", "GENERIC_LOOPS"]
+
+
+@wp.func_native("WP_TILE_SYNC();")
+def block_sync():
+    """Barrier of the thread block (``__syncthreads`` on a GPU; on the CPU, the fibers of a block
+    when ``wp.config.enable_cpu_blocks`` is on, else a single thread has nothing to wait for)."""
+    ...
+
+
+@wp.func
+def no_sync():
+    """The barrier of a block of one thread."""
+    pass
 
 
 @wp.func
@@ -57,8 +70,10 @@ def add2_sup(y1: wp.array(dtype=Any), c1: Any, y2: wp.array(dtype=Any), c2: Any,
 @wp.func
 def mgs_rows(J: wp.array2d(dtype=Any), r: int, p: int, rn: wp.array(dtype=Any), Rk: wp.array(dtype=Any),
              u: wp.array(dtype=Any), sup: wp.array(dtype=wp.int32), ulo: int, uhi: int,
-             lo: wp.array(dtype=wp.int32), hi: wp.array(dtype=wp.int32), book: int):
-    """One Gram-Schmidt step on rows 0..r-1 of J (row p skipped): J[a] -= (J[a] . u) u, with
+             lo: wp.array(dtype=wp.int32), hi: wp.array(dtype=wp.int32), book: int, first: int, stride: int):
+    """One Gram-Schmidt step on rows first, first + stride, ... < r of J (row p skipped; each
+    row's update depends on that row and u only, so lanes of a block may share the rows out by
+    stride): J[a] -= (J[a] . u) u, with
     u zero outside support positions ulo..uhi-1 and row a outside lo[a]..hi[a]-1: the
     products run over the overlap only (a row that does not overlap u has coefficient 0
     exactly), and a row's range grows by u's when it is updated. ``book`` 1 (pivoting): only
@@ -66,7 +81,7 @@ def mgs_rows(J: wp.array2d(dtype=Any), r: int, p: int, rn: wp.array(dtype=Any), 
     rn[a]; 0 (projection off a basis vector): every row. A zero coefficient skips the update
     (it would change nothing)."""
     zero = type(J).dtype(0.0)
-    for a in range(r):
+    for a in range(first, r, stride):
         if a != p:
             cf = zero
             if book == 0 or rn[a] > zero:

@@ -67,7 +67,8 @@ def _loop_funcs(scalar):
     @wp.func_native(loops.mgs_rows(ctype))
     def mgs_rows(J: wp.array2d(dtype=scalar), r: int, p: int, rn: wp.array(dtype=scalar), Rk: wp.array(dtype=scalar),
                  u: wp.array(dtype=scalar), sup: wp.array(dtype=wp.int32), ulo: int, uhi: int,
-                 lo: wp.array(dtype=wp.int32), hi: wp.array(dtype=wp.int32), book: int): ...
+                 lo: wp.array(dtype=wp.int32), hi: wp.array(dtype=wp.int32), book: int, first: int,
+                 stride: int): ...
 
     @wp.func_native(loops.proj_off(ctype))
     def proj_off(y: wp.array(dtype=scalar), V: wp.array2d(dtype=scalar), a0: int, a1: int,

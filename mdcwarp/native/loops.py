@@ -84,19 +84,27 @@ def add2_sup(ctype: str) -> str:
 
 def mgs_rows(ctype: str) -> str:
     """The Gram-Schmidt step of ``mgs_rows`` (see the Warp version for the contract: row and
-    vector ranges, ``book``) on two rows at a time: both dot products (four partial sums each, as
-    ``dot_sup``) over the union of their overlaps with u, then both updates over u's range, so
-    eight independent load chains are in flight instead of four. Per row the arithmetic is that
-    of dot_sup / sub_sup (terms outside a row's own overlap are exact zeros)."""
+    vector ranges, ``book``, rows ``first``, ``first + stride``, ...) on two rows at a time: both
+    dot products (four partial sums each, by support position mod 4) over the union of their
+    overlaps with u, then both updates over u's range, so eight independent load chains are in
+    flight instead of four. A row's result does not depend on which row it is paired with (terms
+    outside its own overlap are exact zeros, and each term has a fixed partial sum), so lanes
+    sharing the rows out by stride compute bit for bit what one thread computes."""
     def dot_block(rows):
-        out = ["  int k = d0;", "  for (; k + 4 <= d1; k += 4) {",
-               "    int i_[4]; for (int q = 0; q < 4; ++q) i_[q] = *(const int*)(s_b + (long long)(k + q) * s_0);",
-               "    T_ u_[4]; for (int q = 0; q < 4; ++q) u_[q] = *(const T_*)(u_b + i_[q] * u_0);"]
+        # partial sum q takes the support positions k = q mod 4, whatever the loop's start: a
+        # row's coefficient is then the same whether it is paired with another row or not
+        out = ["  int k = d0;",
+               "  for (; k < d1 && (k & 3) != 0; ++k) { const int i = *(const int*)(s_b + (long long)k * s_0);"
+               " const T_ uu = *(const T_*)(u_b + i * u_0);"]
+        out += [f"    s{x}[k & 3] += *(const T_*)(y{x} + i * J_1) * uu;" for x in rows]
+        out += ["  }", "  for (; k + 4 <= d1; k += 4) {",
+                "    int i_[4]; for (int q = 0; q < 4; ++q) i_[q] = *(const int*)(s_b + (long long)(k + q) * s_0);",
+                "    T_ u_[4]; for (int q = 0; q < 4; ++q) u_[q] = *(const T_*)(u_b + i_[q] * u_0);"]
         for x in rows:
             out.append(f"    for (int q = 0; q < 4; ++q) s{x}[q] += *(const T_*)(y{x} + i_[q] * J_1) * u_[q];")
         out += ["  }", "  for (; k < d1; ++k) { const int i = *(const int*)(s_b + (long long)k * s_0);"
                 " const T_ uu = *(const T_*)(u_b + i * u_0);"]
-        out += [f"    s{x}[0] += *(const T_*)(y{x} + i * J_1) * uu;" for x in rows]
+        out += [f"    s{x}[k & 3] += *(const T_*)(y{x} + i * J_1) * uu;" for x in rows]
         out.append("  }")
         return out
 
@@ -133,7 +141,7 @@ def mgs_rows(ctype: str) -> str:
              array_ptr("hi"),
              array_ptr("u", const=True),
              array_ptr("sup", alias="s", const=True),
-             "int a = 0;",
+             "int a = first;",
              "while (true) {",
              "  int ra = -1, rb = -1, a0 = 0, a1 = 0, b0 = 0, b1 = 0;",
              "  while (a < r && rb < 0) {",
@@ -145,7 +153,7 @@ def mgs_rows(ctype: str) -> str:
              "      if (ok) { if (ra < 0) { ra = a; a0 = o0; a1 = o1; } else { rb = a; b0 = o0; b1 = o1; } }",
              "      else if (book != 0) *(T_*)(R_b + a * R_0) = T_(0);",
              "    }",
-             "    ++a;",
+             "    a += stride;",
              "  }",
              "  if (ra < 0) break;",
              "  char* ya = J_b + ra * J_0;",

@@ -79,6 +79,8 @@ def alloc_controller_work(S, T: int, R: int, n: int, joint_posture: bool, device
     # last, so that every other array keeps the place it had before the torque got its own: on a
     # GPU the 41-marker step's speed depends on where the allocator puts the scratch rows
     cw.torque = alloc((T, n), s, device, pad=pad)
+    cw.nr = wp.zeros(T, dtype=wp.int32, device=device)
+    cw.err2 = alloc((T, R), s, device, pad=pad)
     return cw
 
 

@@ -21,16 +21,9 @@ import warp as wp
 
 from .._warp import per_scalar
 from ..control import kernels as CK
-from ..control.kernels import (
-    add_path,
-    begin,
-    error_estimate,
-    finish,
-    joint_limit_level,
-    posture,
-    resolve_level,
-    servo,
-)
+from ..control.kernels import add_path, begin, error_estimate, finish, posture, resolve_level, servo
+from ..control.linalg import block_sync, no_sync
+from ..control.ranges import joint_limit_level
 from ..dynamics import kernels as DK
 from ..dynamics.algorithms import dynamics_terms
 from ..dynamics.joints import integrate_positions
@@ -162,13 +155,14 @@ def record(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: A
 
 @wp.func
 def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: Any, c: Any, tasks: Any, g: Any,
-                  rec: Any, marker_rows: wp.Function, jacobi_tol: Any, dot_sup: wp.Function,
-                  add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function, cho_solve: wp.Function,
-                  gram_rhs: wp.Function):
+                  rec: Any, lane: int, lanes: int, sync: wp.Function, marker_rows: wp.Function, jacobi_tol: Any,
+                  dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
+                  cho_solve: wp.Function, gram_rhs: wp.Function):
     """All marker levels of trial t in priority order (rows of missing markers drop out); the
-    marker rows, loops and solves are the build's (see ``resolve_level``)."""
+    marker rows, loops and solves are the build's (see ``resolve_level``). ``lanes`` threads of a
+    block may share a trial (``lane``, barrier ``sync``): each lane builds the rows of every
+    lanes-th marker present, lane 0 grows the support, then the lanes resolve the level."""
     zero = type(time)(0.0)
-    n = mdl.n
     R = c.Jr.shape[1]
     Lt = w.L[t]
     Jr = c.Jr[t]
@@ -179,52 +173,63 @@ def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: An
         kp = tasks.kp[t, lev]
         kv = tasks.kv[t, lev]
         r = int(0)
-        e2 = zero
         ne = int(0)
         for s in range(s0, s1):
             if r + 3 <= R:
                 m = tasks.slot_marker[t, s]
-                x, xd, xdd = marker_kinematics(mdl, v, t, m, w)
                 xg, vg, ag, ok = goal_at(g, d, m, time)
                 if ok:
-                    # rows, whitened, their products with the higher levels' z, zq (into eacc/epos)
-                    # and their squared norms (into rn)
-                    marker_rows(mdl, t, m, x, w, Lt, Jr, r, c.z[t], c.zq[t], c.eacc[t], c.epos[t], c.rn[t])
-                    lo, hi = add_path(mdl, t, c, mdl.marker_link[m])
-                    for k in range(3):
-                        c.rlo[t, r + k] = lo
-                        c.rhi[t, r + k] = hi
-                    acc = servo(x, xd, xg, vg, ag, kp, kv, tasks.vmax, g.amax[d])
-                    e = xg - x
-                    e2 += wp.dot(e, e)
+                    if lane == 0:  # the support list grows in marker order
+                        lo, hi = add_path(mdl, t, c, mdl.marker_link[m])
+                        for k in range(3):
+                            c.rlo[t, r + k] = lo
+                            c.rhi[t, r + k] = hi
+                    if ne % lanes == lane:
+                        x, xd, xdd = marker_kinematics(mdl, v, t, m, w)
+                        # rows, whitened, their products with the higher levels' z, zq (into
+                        # eacc/epos) and their squared norms (into rn)
+                        marker_rows(mdl, t, m, x, w, Lt, Jr, r, c.z[t], c.zq[t], c.eacc[t], c.epos[t], c.rn[t])
+                        acc = servo(x, xd, xg, vg, ag, kp, kv, tasks.vmax, g.amax[d])
+                        e = xg - x
+                        c.err2[t, ne] = wp.dot(e, e)
+                        for k in range(3):
+                            c.eacc[t, r + k] = acc[k] - xdd[k] - c.eacc[t, r + k]
+                            c.epos[t, r + k] = e[k] - c.epos[t, r + k]
                     ne += 1
-                    for k in range(3):
-                        c.eacc[t, r + k] = acc[k] - xdd[k] - c.eacc[t, r + k]
-                        c.epos[t, r + k] = e[k] - c.epos[t, r + k]
                     r += 3
-        cond, added = resolve_level(mdl, t, r, c, tasks, int(slot >= 0), jacobi_tol, dot_sup, add2_sup, mgs_rows,
-                                      cholesky, cho_solve, gram_rhs)
-        if slot >= 0 and lev < rec.level_err.shape[2]:
+        if lanes > 1:
+            sync()
+        cond, added = resolve_level(mdl, t, r, c, tasks, int(slot >= 0), jacobi_tol, lane, lanes, sync, dot_sup,
+                                    add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
+        if lane == 0 and slot >= 0 and lev < rec.level_err.shape[2]:
             rec.cond[t, slot, lev] = cond
+            e2 = zero
+            for i in range(ne):
+                e2 += c.err2[t, i]
             if ne > 0:
                 rec.level_err[t, slot, lev] = wp.sqrt(e2 / type(time)(ne))
             else:
                 rec.level_err[t, slot, lev] = type(time)(wp.nan)
+        if lanes > 1 and slot >= 0:
+            sync()  # lane 0 has read the level's errors before the next level's lanes overwrite them
 
 
 @wp.func
 def task_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: Any, c: Any, tasks: Any, g: Any,
-                rec: Any, marker_rows: wp.Function, jacobi_tol: Any, dot_sup: wp.Function,
-                add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function, cho_solve: wp.Function,
-                gram_rhs: wp.Function):
+                rec: Any, lane: int, lanes: int, sync: wp.Function, marker_rows: wp.Function, jacobi_tol: Any,
+                dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
+                cho_solve: wp.Function, gram_rhs: wp.Function):
     """The joint-limit level (when on) and every marker level, in priority order (the build's
-    marker rows, loops and solves)."""
-    begin(mdl, t, c)
+    marker rows, loops and solves; ``lanes`` threads of a block per trial, see marker_levels)."""
+    if lane == 0:
+        begin(mdl, t, c)
+    if lanes > 1:
+        sync()
     if tasks.jl_on != 0:
-        joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky,
-                          cho_solve, gram_rhs)
-    marker_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows,
-                  cholesky, cho_solve, gram_rhs)
+        joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks, jacobi_tol, lane, lanes, sync, dot_sup, add2_sup, mgs_rows,
+                          cholesky, cho_solve, gram_rhs)
+    marker_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, lane, lanes, sync, marker_rows, jacobi_tol, dot_sup,
+                  add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
 
 
 def _build(scalar, parent=None, marker_links=(), fast_math=False):
@@ -251,8 +256,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
                 st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record, torque: wp.array(dtype=scalar)):
         """Dynamics terms, every level, posture: commanded qdd (c.qdd) and ``torque``."""
         step_dynamics(mdl, v, t, st, w, ltdl_inplace)
-        task_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, marker_rows, jacobi_tol, dot_sup, add2_sup,
-                    mgs_rows, cholesky, cho_solve, gram_rhs)
+        task_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, 0, 1, no_sync, marker_rows, jacobi_tol, dot_sup,
+                    add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
         if use_posture != 0:
             posture(mdl, t, st.q, st.qd, w, c, tasks, refresh, whiten, whitened_force, dot_sup, sub_sup, proj_off)
         finish(mdl, t, w, c, torque, unwhiten, whitened_force)
@@ -292,8 +297,23 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
         t = wp.tid()
         active, time, slot, refresh = clock(t, st, g, rec, prm)
         if active != 0:
-            task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, marker_rows,
-                        jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
+            task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, 0, 1, no_sync,
+                        marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
+
+    @wp.kernel(enable_backward=False, module="unique", module_options=fast)
+    def split_levels_lanes_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
+                                  prm: Params):
+        """split_levels_kernel with one trial per thread block (launch dim (T, lanes), block_dim
+        lanes): the lanes share each level's rows (small batches, where one thread per trial
+        leaves most of a GPU idle). Bit-identical to it."""
+        t, lane = wp.tid()
+        lanes = wp.block_dim()
+        if lane < lanes:  # a CPU without cooperative blocks runs one lane per block: lane 0 does it all
+            active, time, slot, refresh = clock(t, st, g, rec, prm)
+            if active != 0:
+                task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, lane, lanes,
+                            block_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve,
+                            gram_rhs)
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_finish_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
@@ -328,7 +348,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
             qdd_out[t, i] = c.qdd[t, i]
 
     return SimpleNamespace(step_kernel=step_kernel, split_dynamics_kernel=split_dynamics_kernel,
-                           split_levels_kernel=split_levels_kernel, split_finish_kernel=split_finish_kernel,
+                           split_levels_kernel=split_levels_kernel, split_levels_lanes_kernel=split_levels_lanes_kernel,
+                           split_finish_kernel=split_finish_kernel,
                            split_advance_kernel=split_advance_kernel, controller_kernel=controller_kernel,
                            control=control)
 

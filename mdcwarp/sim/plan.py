@@ -10,7 +10,9 @@ of time, what is timed and what runs are the same kernels.
   own register allocation (fused, the straight-line tree solves spill), replayed from a CUDA
   graph of one capture frame, compiled with CUDA fast math when ``SimSettings.fast_math``;
 - on a GPU, thread blocks sized to the batch (:func:`gpu_block_dim`): one thread carries a trial,
-  so a small batch in blocks of 256 would sit on a few multiprocessors and leave the rest idle.
+  so a small batch in blocks of 256 would sit on a few multiprocessors and leave the rest idle;
+- on a GPU, a small batch's task levels (most of a step's serial work) with one trial per block
+  of ``lanes`` threads (:func:`level_lanes`): the lanes share each level's rows.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from .._warp import load_module, trial_major
 from ..model.human import Model
 from . import kernels as SK
 
-__all__ = ["LaunchPlan", "native_key", "gpu_block_dim", "BLOCK_DIMS"]
+__all__ = ["LaunchPlan", "native_key", "gpu_block_dim", "level_lanes", "BLOCK_DIMS", "LEVEL_LANES"]
 
 
 def native_key(model: Model) -> tuple:
@@ -49,11 +51,26 @@ def gpu_block_dim(trials: int | None, sm_count: int | None) -> int:
     return BLOCK_DIMS[-1]
 
 
+LEVEL_LANES = 32
+"""Threads per trial of the task levels when a batch is small (one warp: its lanes share a
+level's rows)."""
+
+
+def level_lanes(trials: int | None, sm_count: int | None, max_trials_per_sm: int = 8) -> int:
+    """Threads per trial of the split task-level kernel: ``LEVEL_LANES`` while the batch puts at
+    most ``max_trials_per_sm`` trials on each multiprocessor (then one thread per trial leaves
+    most of the GPU idle and the step is as slow as one trial's serial work), else 1."""
+    if not trials or not sm_count:
+        return 1
+    return LEVEL_LANES if int(trials) <= max_trials_per_sm * int(sm_count) else 1
+
+
 @dataclass(frozen=True)
 class LaunchPlan:
     """Kernels of one configuration: scalar type, device, skeleton key (empty: generic code),
-    fast math (GPU only), whether each control step runs as the four split kernels, and the
-    threads per block of the step's launches (GPU only; each size is its own build)."""
+    fast math (GPU only), whether each control step runs as the four split kernels, the
+    threads per block of the step's launches (GPU only; each size is its own build) and the
+    threads per trial of the split task levels (``lanes``; 1: one thread per trial)."""
 
     scalar: type
     device: str
@@ -61,6 +78,7 @@ class LaunchPlan:
     fast_math: bool
     split: bool
     block_dim: int = BLOCK_DIMS[0]
+    lanes: int = 1
 
     @classmethod
     def of(cls, scalar, device: str, model: Model, kernel_code: str = "auto", fast_math: bool = True,
@@ -69,9 +87,11 @@ class LaunchPlan:
         for a batch of ``trials`` (None: unknown, blocks of 256)."""
         native = kernel_code in ("native", "auto")
         gpu = not trial_major(device)
-        block_dim = gpu_block_dim(trials, wp.get_device(device).sm_count) if gpu and trials else BLOCK_DIMS[0]
+        sm_count = wp.get_device(device).sm_count if gpu else None
+        block_dim = gpu_block_dim(trials, sm_count) if gpu and trials else BLOCK_DIMS[0]
+        lanes = level_lanes(trials, sm_count) if native and gpu else 1
         return cls(scalar=scalar, device=device, key=native_key(model) if native else (),
-                   fast_math=bool(fast_math) and gpu, split=native and gpu, block_dim=block_dim)
+                   fast_math=bool(fast_math) and gpu, split=native and gpu, block_dim=block_dim, lanes=lanes)
 
     @property
     def kernel_code(self) -> str:
@@ -85,11 +105,33 @@ class LaunchPlan:
     def kernels(self, split: bool | None = None) -> list:
         """The kernels in launch order: the four split kernels or the fused one (``split``
         None: as the plan runs them)."""
+        return [k for k, _ in self.launches(split)]
+
+    def launches(self, split: bool | None = None) -> list:
+        """(kernel, threads per block) of each launch in order: the four split kernels of a
+        control step (the task levels with ``lanes`` threads per trial where lanes > 1) or the
+        fused one (``split`` None: as the plan runs them)."""
         ns = self.namespace
         split = self.split if split is None else split
-        return [getattr(ns, k) for k in SK.SPLIT_KERNELS] if split else [ns.step_kernel]
+        if not split:
+            return [(ns.step_kernel, self.block_dim)]
+        out = []
+        for name in SK.SPLIT_KERNELS:
+            if name == "split_levels_kernel" and self.lanes > 1:
+                out.append((ns.split_levels_lanes_kernel, self.lanes))
+            else:
+                out.append((getattr(ns, name), self.block_dim))
+        return out
+
+    def launch(self, kernel, block_dim: int, trials: int, inputs: list) -> None:
+        """One launch of a split kernel over ``trials`` trials (a trial per block of lanes for
+        the lanes kernel)."""
+        if kernel is self.namespace.split_levels_lanes_kernel:
+            wp.launch(kernel, dim=(trials, block_dim), inputs=inputs, device=self.device, block_dim=block_dim)
+        else:
+            wp.launch(kernel, dim=trials, inputs=inputs, device=self.device, block_dim=block_dim)
 
     def load(self, split: bool | None = None) -> None:
         """Compile (or load from the kernel cache) the kernels this plan launches."""
-        for kern in self.kernels(split):
-            load_module(kern.module, self.device, self.block_dim)
+        for kern, bd in self.launches(split):
+            load_module(kern.module, self.device, bd)

@@ -15,6 +15,8 @@ marker control alone.
 
 from __future__ import annotations
 
+import dataclasses
+
 import logging
 import time as _time
 from collections.abc import Callable, Sequence
@@ -401,10 +403,11 @@ class Reconstruction:
         if not split:
             self.trial_threads.launch(self.ns.step_kernel, args + [int(nsteps)], self.device, block_dim)
             return
-        kernels = self.plan.kernels(split=True)
+        plan = self.plan if block_dim == self.plan.block_dim else dataclasses.replace(self.plan, block_dim=block_dim)
+        launches = plan.launches(split=True)
         for _ in range(int(nsteps)):
-            for kern in kernels:
-                wp.launch(kern, dim=self.T, inputs=args, device=self.device, block_dim=block_dim)
+            for kern, bd in launches:
+                plan.launch(kern, bd, self.T, args)
 
     def evaluate_controller(self, q, qd, time: float, posture: bool = True):
         """One controller evaluation at state q (T, nq), qd (T, n) and data time [s], without stepping.
