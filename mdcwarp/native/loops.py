@@ -91,21 +91,20 @@ def mgs_rows(ctype: str) -> str:
     outside its own overlap are exact zeros, and each term has a fixed partial sum), so lanes
     sharing the rows out by stride compute bit for bit what one thread computes."""
     def dot_block(rows):
-        # partial sum q takes the support positions k = q mod 4, whatever the loop's start: a
-        # row's coefficient is then the same whether it is paired with another row or not
-        out = ["  int k = d0;",
-               "  for (; k < d1 && (k & 3) != 0; ++k) { const int i = *(const int*)(s_b + (long long)k * s_0);"
-               " const T_ uu = *(const T_*)(u_b + i * u_0);"]
-        out += [f"    s{x}[k & 3] += *(const T_*)(y{x} + i * J_1) * uu;" for x in rows]
-        out += ["  }", "  for (; k + 4 <= d1; k += 4) {",
-                "    int i_[4]; for (int q = 0; q < 4; ++q) i_[q] = *(const int*)(s_b + (long long)(k + q) * s_0);",
-                "    T_ u_[4]; for (int q = 0; q < 4; ++q) u_[q] = *(const T_*)(u_b + i_[q] * u_0);"]
+        # partial sum q takes the support positions k = q mod 4: the loop starts at d0 rounded
+        # down to a multiple of four (the positions below d0 add exact zeros: u or the row is zero
+        # there), so a row's coefficient is the same whichever row it is paired with
+        out = ["  int k = d0 & ~3;", "  for (; k + 4 <= d1; k += 4) {",
+               "    int i_[4]; for (int q = 0; q < 4; ++q) i_[q] = *(const int*)(s_b + (long long)(k + q) * s_0);",
+               "    T_ u_[4]; for (int q = 0; q < 4; ++q) u_[q] = *(const T_*)(u_b + i_[q] * u_0);"]
         for x in rows:
             out.append(f"    for (int q = 0; q < 4; ++q) s{x}[q] += *(const T_*)(y{x} + i_[q] * J_1) * u_[q];")
-        out += ["  }", "  for (; k < d1; ++k) { const int i = *(const int*)(s_b + (long long)k * s_0);"
-                " const T_ uu = *(const T_*)(u_b + i * u_0);"]
-        out += [f"    s{x}[k & 3] += *(const T_*)(y{x} + i * J_1) * uu;" for x in rows]
         out.append("  }")
+        for q in range(3):
+            out.append(f"  if (k + {q} < d1) {{ const int i = *(const int*)(s_b + (long long)(k + {q}) * s_0);"
+                       " const T_ uu = *(const T_*)(u_b + i * u_0);")
+            out += [f"    s{x}[{q}] += *(const T_*)(y{x} + i * J_1) * uu;" for x in rows]
+            out.append("  }")
         return out
 
     def sub_one(x):
