@@ -106,7 +106,7 @@ def test_block_size_changes_nothing():
 
 def test_lanes_change_nothing():
     """The task levels of a small batch run with one trial per block of lanes, which share each
-    level's rows (the launch plan's choice below 8 trials per multiprocessor): the state, the
+    level's rows (the launch plan's choice up to 4 trials per multiprocessor): the state, the
     recorded markers and the level figures are bit-identical to one thread per trial, for the
     paper's subsets, 41 markers in 7 levels and the range level (absurd gains bring its rows)."""
     import dataclasses

@@ -188,12 +188,12 @@ def test_marker_missing_from_data_is_an_error():
 
 def test_realtime_one_trial(paper_run):
     """One trial runs many times faster than real time on the CPU (the benchmark measures it
-    properly). Not on a GPU: one thread per trial runs a single trial at about half real time
-    (H100, 2026-12-22), the latency of one thread's whole step; several threads per trial for
-    small batches are not built yet."""
+    properly). Not on a GPU: a single trial runs at about half real time (H100, 2026-12-22), the
+    latency of one trial's whole step; the lanes that share its task levels shorten it by 1.1 to
+    1.5 times, not to real time."""
     _, _, res = paper_run
     if res.info["device"] != "cpu":
-        pytest.skip("a single trial on a GPU runs at about 0.5x real time: one thread per trial")
+        pytest.skip("a single trial on a GPU runs at about 0.5x real time: one trial's serial step")
     assert res.info["realtime_factor"] > 5
 
 
@@ -350,13 +350,13 @@ def test_gpu_blocks_spread_small_batches_over_every_multiprocessor():
 
 def test_small_batches_share_each_trial_between_lanes():
     """The task levels' threads per trial on a GPU: a warp's worth while the batch puts at most
-    8 trials on each multiprocessor, one thread above (and wherever the GPU or batch is unknown)."""
+    4 trials on each multiprocessor, one thread above (and wherever the GPU or batch is unknown)."""
     from mdcwarp.sim.plan import LEVEL_LANES, level_lanes
 
     assert level_lanes(None, 132) == level_lanes(64, None) == 1
     for sms in (1, 46, 132):
-        for trials in (1, 64, 8 * sms, 8 * sms + 1, 32768):
-            assert level_lanes(trials, sms) == (LEVEL_LANES if trials <= 8 * sms else 1), (trials, sms)
+        for trials in (1, 64, 4 * sms, 4 * sms + 1, 32768):
+            assert level_lanes(trials, sms) == (LEVEL_LANES if trials <= 4 * sms else 1), (trials, sms)
 
 
 def test_forearm_ranges_by_default_brake_a_runaway():

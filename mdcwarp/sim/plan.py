@@ -56,10 +56,12 @@ LEVEL_LANES = 32
 level's rows)."""
 
 
-def level_lanes(trials: int | None, sm_count: int | None, max_trials_per_sm: int = 8) -> int:
+def level_lanes(trials: int | None, sm_count: int | None, max_trials_per_sm: int = 4) -> int:
     """Threads per trial of the split task-level kernel: ``LEVEL_LANES`` while the batch puts at
     most ``max_trials_per_sm`` trials on each multiprocessor (then one thread per trial leaves
-    most of the GPU idle and the step is as slow as one trial's serial work), else 1."""
+    most of the GPU idle and the step is as slow as one trial's serial work), else 1: beyond
+    that the lanes' extra warps cost more than the shorter serial chain saves (on an H100, one
+    thread per trial is ahead for the paper's subsets from about 8 trials per multiprocessor)."""
     if not trials or not sm_count:
         return 1
     return LEVEL_LANES if int(trials) <= max_trials_per_sm * int(sm_count) else 1
