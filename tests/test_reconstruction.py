@@ -201,7 +201,8 @@ def test_split_step_equals_fused_step():
     """The step as four kernels per control step (the GPU's launch plan) gives the same numbers as
     the fused launch, bit for bit, and so does its task-level kernel with the lanes of a thread
     block sharing each trial's level rows (the GPU's plan for small batches; here four lanes as
-    cooperative CPU fibers, whose barriers interleave them). A third trial with absurd gains
+    cooperative CPU fibers, whose barriers interleave them; generic code, which compiles quickly:
+    the native lanes are checked on a GPU, tests/test_gpu.py). A third trial with absurd gains
     brings in the range level's rows."""
     import dataclasses
 
@@ -213,7 +214,8 @@ def test_split_step_equals_fused_step():
     trials = [Trial(TaskSpec()), Trial(TaskSpec(levels=levels)), Trial(TaskSpec(kp=4e8, kv=1e5))]
     out = []
     for split, lanes in ((False, 1), (True, 1), (True, 4)):
-        rec = Reconstruction(model, data, trials, device="cpu", dtype="float64", sim=SimSettings(settle=0.0, chunk=4))
+        rec = Reconstruction(model, data, trials, device="cpu", dtype="float64",
+                             sim=SimSettings(settle=0.0, chunk=4, kernel_code="generic"))
         rec.plan = dataclasses.replace(rec.plan, lanes=lanes)
         was = wp.config.enable_cpu_blocks
         wp.config.enable_cpu_blocks = lanes > 1
