@@ -16,7 +16,6 @@ marker control alone.
 from __future__ import annotations
 
 import dataclasses
-
 import logging
 import time as _time
 from collections.abc import Callable, Sequence
