@@ -189,9 +189,9 @@ def _loop_kernel(scalar, native):
         C.add2_sup(y2[t], cf, b[t], -cf, a[t], sup[t], k0, ns)
         C.mgs_rows(Jr[t], r, p, rn[t], Rk[t], b[t], sup[t], ulo, uhi, lo[t], hi[t], book, 0, 1)
         C.proj_off(py[t], V[t], a0, a1, sup[t], k0, ns)
-        C.cholesky(G[t], Lc[t], k, lam2)
+        C.cholesky(G[t], Lc[t], k, lam2, 0, 1)
         C.cho_solve(Lc[t], k, xs[t])
-        C.gram_rhs(Rc[t], k, r, Gout[t], ea[t], ep[t], ya[t], yp[t])
+        C.gram_rhs(Rc[t], k, r, Gout[t], ea[t], ep[t], ya[t], yp[t], 0, 1)
 
     return loop_kernel
 

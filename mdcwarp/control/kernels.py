@@ -182,8 +182,8 @@ def damping(piv2: Any, ref: Any, sr_damp: Any, sr_threshold: Any):
 
 
 @wp.func
-def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jacobi_tol: Any, lane: int, lanes: int,
-                  sync: wp.Function, dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function,
+def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jacobi_tol: Any, lane: int,
+                  lanes_of: wp.Function, sync: wp.Function, dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function,
                   cholesky: wp.Function, cho_solve: wp.Function, gram_rhs: wp.Function):
     """Resolve one level whose r whitened rows, eacc, epos and rn (the rows' squared norms,
     raw Lambda^-1 diagonal) are in place.
@@ -197,11 +197,13 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
     eigenvalue iteration's tolerance (``JACOBI_TOL``); the loops and solves: the build's
     (``control.linalg`` or ``native.loop_funcs``).
 
-    ``lanes`` threads of one block may resolve the level together (``lane`` = 0..lanes-1, all
-    calling with the same arguments; ``sync`` is the block's barrier): the projections and the
+    ``lanes_of()`` threads of one block may resolve the level together (``lane`` = 0..lanes-1,
+    all calling with the same arguments; ``sync`` is the block's barrier; a function, so that the
+    one-thread build, ``linalg.one_lane``, compiles with the count known): the projections and the
     Gram-Schmidt updates, one row per lane at a time, are the level's parallel work; lane 0 takes
     the serial remainder (basis vectors, the small solves, the bookkeeping). Each row is updated
-    in the order one thread would update it, so the result does not depend on ``lanes``."""
+    in the order one thread would update it, so the result does not depend on the lane count."""
+    lanes = lanes_of()
     zero = type(tasks.sr_eps)(0.0)
     one = type(tasks.sr_eps)(1.0)
     tiny = type(tasks.sr_eps)(1e-30)
@@ -273,19 +275,25 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
             sync()
         k += 1
     cond = zero
+    lam2 = zero
+    if k > 0:
+        if lanes > 1:
+            gram_rhs(Rc, k, r, c.G[t], c.eacc[t], c.epos[t], c.ya[t], c.yp[t], lane, lanes)
+            sync()
+        else:  # the one-thread build (lanes known at compile time) has only this call
+            gram_rhs(Rc, k, r, c.G[t], c.eacc[t], c.epos[t], c.ya[t], c.yp[t], 0, 1)
+        cholesky(c.G[t], c.E[t], k, zero, lane, lanes)
+        lam2 = damping(piv2, ref, tasks.sr_damp, tasks.sr_threshold)
+        if lam2 > zero:
+            cholesky(c.G[t], c.V[t], k, lam2, lane, lanes)
     if k > 0 and lane == 0:
         G = c.G[t]
         E = c.E[t]
-        Vm = c.V[t]
         ya = c.ya[t]
         yp = c.yp[t]
-        gram_rhs(Rc, k, r, G, c.eacc[t], c.epos[t], ya, yp)
-        cholesky(G, E, k, zero)
         cho_solve(E, k, yp)
-        lam2 = damping(piv2, ref, tasks.sr_damp, tasks.sr_threshold)
         if lam2 > zero:
-            cholesky(G, Vm, k, lam2)
-            cho_solve(Vm, k, ya)
+            cho_solve(c.V[t], k, ya)
         else:
             cho_solve(E, k, ya)
         z = c.z[t]

@@ -12,7 +12,7 @@ from typing import Any
 
 import warp as wp
 
-__all__ = ["block_sync", "no_sync", "dot_rows", "dot_sup", "sub_sup", "add2_sup", "mgs_rows", "proj_off", "jacobi_eigvals", "cholesky", "gram_rhs", "cho_solve", "GENERIC_LOOPS"]
+__all__ = ["block_lanes", "block_sync", "one_lane", "no_sync", "dot_rows", "dot_sup", "sub_sup", "add2_sup", "mgs_rows", "proj_off", "jacobi_eigvals", "cholesky", "gram_entry", "gram_rhs", "cho_solve", "GENERIC_LOOPS"]
 
 
 @wp.func_native("WP_TILE_SYNC();")
@@ -26,6 +26,18 @@ def block_sync():
 def no_sync():
     """The barrier of a block of one thread."""
     pass
+
+
+@wp.func
+def block_lanes():
+    """Threads of the block that share a trial."""
+    return wp.block_dim()
+
+
+@wp.func
+def one_lane():
+    """One thread per trial (a constant, so the one-thread build folds the lane logic away)."""
+    return 1
 
 
 @wp.func
@@ -154,36 +166,69 @@ def jacobi_eigvals(G: wp.array2d(dtype=Any), r: int, max_sweeps: int, tol: Any):
 
 
 @wp.func
-def cholesky(M: wp.array2d(dtype=Any), Lc: wp.array2d(dtype=Any), k: int, lam2: Any):
-    """Lower Cholesky factor of M + lam2 I (k x k) into Lc."""
+def cholesky(M: wp.array2d(dtype=Any), Lc: wp.array2d(dtype=Any), k: int, lam2: Any, lane: int, lanes: int):
+    """Lower Cholesky factor of M + lam2 I (k x k) into Lc. ``lanes`` > 1: the lanes of a block
+    (all calling it) share each column's entries below the diagonal, with a block barrier after
+    the diagonal and after the column; every entry is computed as one thread computes it."""
     tiny = type(M).dtype(1e-30)
-    for j in range(k):
-        s = M[j, j] + lam2
-        for p in range(j):
-            s -= Lc[j, p] * Lc[j, p]
-        d = wp.sqrt(wp.max(s, tiny))
-        Lc[j, j] = d
-        for i in range(j + 1, k):
-            s2 = M[i, j]
+    if lanes == 1:
+        for j in range(k):
+            s = M[j, j] + lam2
             for p in range(j):
-                s2 -= Lc[i, p] * Lc[j, p]
-            Lc[i, j] = s2 / d
+                s -= Lc[j, p] * Lc[j, p]
+            d = wp.sqrt(wp.max(s, tiny))
+            Lc[j, j] = d
+            for i in range(j + 1, k):
+                s2 = M[i, j]
+                for p in range(j):
+                    s2 -= Lc[i, p] * Lc[j, p]
+                Lc[i, j] = s2 / d
+    else:
+        for j in range(k):
+            if lane == 0:
+                s = M[j, j] + lam2
+                for p in range(j):
+                    s -= Lc[j, p] * Lc[j, p]
+                Lc[j, j] = wp.sqrt(wp.max(s, tiny))
+            block_sync()
+            d = Lc[j, j]
+            for i in range(j + 1 + lane, k, lanes):
+                s2 = M[i, j]
+                for p in range(j):
+                    s2 -= Lc[i, p] * Lc[j, p]
+                Lc[i, j] = s2 / d
+            block_sync()
+
+
+@wp.func
+def gram_entry(Rc: wp.array2d(dtype=Any), i: int, j: int, r: int, G: wp.array2d(dtype=Any)):
+    s = type(Rc).dtype(0.0)
+    for a in range(r):
+        s += Rc[i, a] * Rc[j, a]
+    G[i, j] = s
+    G[j, i] = s
 
 
 @wp.func
 def gram_rhs(Rc: wp.array2d(dtype=Any), k: int, r: int, G: wp.array2d(dtype=Any),
              ea: wp.array(dtype=Any), ep: wp.array(dtype=Any), ya: wp.array(dtype=Any),
-             yp: wp.array(dtype=Any)):
-    """G = R R^T (k x k, R = Rc[:k, :r]) and ya = R ea, yp = R ep."""
+             yp: wp.array(dtype=Any), first: int, stride: int):
+    """G = R R^T (k x k, R = Rc[:k, :r]) and ya = R ea, yp = R ep: the entries first,
+    first + stride, ... (of the k x k square in row-major order, upper triangle, and of ya, yp),
+    so that lanes of a block may share them out; each entry is computed as one thread computes
+    it."""
     zero = type(Rc).dtype(0.0)
-    for i in range(k):
-        for j in range(i, k):
-            s = zero
-            for a in range(r):
-                s += Rc[i, a] * Rc[j, a]
-            G[i, j] = s
-            G[j, i] = s
-    for i in range(k):
+    if stride == 1:
+        for i in range(k):
+            for j in range(i, k):
+                gram_entry(Rc, i, j, r, G)
+    else:
+        for idx in range(first, k * k, stride):
+            i = idx // k
+            j = idx - i * k
+            if j >= i:
+                gram_entry(Rc, i, j, r, G)
+    for i in range(first, k, stride):
         sa = zero
         sp = zero
         for a in range(r):

@@ -107,7 +107,7 @@ def range_rows(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=
 
 @wp.func
 def joint_limit_level(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any), w: Any, c: Any,
-                      tasks: Any, jacobi_tol: Any, lane: int, lanes: int, sync: wp.Function, dot_sup: wp.Function,
+                      tasks: Any, jacobi_tol: Any, lane: int, lanes_of: wp.Function, sync: wp.Function, dot_sup: wp.Function,
                       add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function, cho_solve: wp.Function,
                       gram_rhs: wp.Function):
     """Top level, the anatomical ranges as inequalities: a coordinate beyond a bound, or heading
@@ -120,13 +120,14 @@ def joint_limit_level(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d
     the middle one is kept.
     Lane 0 builds the rows (there are few), the block's lanes resolve them (``resolve_level``:
     lanes, barrier, loops and solves)."""
+    lanes = lanes_of()
     if lane == 0:
         c.nr[t] = range_rows(mdl, t, q, qd, w, c, tasks, dot_sup)
     if lanes > 1:
         sync()
     r = c.nr[t]
     if r > 0:
-        resolve_level(mdl, t, r, c, tasks, 0, jacobi_tol, lane, lanes, sync, dot_sup, add2_sup, mgs_rows, cholesky,
+        resolve_level(mdl, t, r, c, tasks, 0, jacobi_tol, lane, lanes_of, sync, dot_sup, add2_sup, mgs_rows, cholesky,
                       cho_solve, gram_rhs)
 
 

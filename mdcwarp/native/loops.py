@@ -209,19 +209,33 @@ def _at1(name: str, i: str) -> str:
 
 def cholesky(ctype: str) -> str:
     """Lower Cholesky factor of M + lam2 I (k x k) into Lc: the Warp ``cholesky`` as plain C++
-    (same operations, no per-access index checks)."""
+    (same operations, no per-access index checks; ``lanes`` > 1: the columns shared by the
+    block's lanes, with its barrier)."""
+    row = [f"    T_ s2 = {_at('M', 'i', 'j')};",
+           f"    for (int p = 0; p < j; ++p) s2 -= {_at('Lc', 'i', 'p')} * {_at('Lc', 'j', 'p')};",
+           f"    {_at('Lc', 'i', 'j')} = s2 / d;"]
+    diag = [f"  T_ s = {_at('M', 'j', 'j')} + lam2;",
+            f"  for (int p = 0; p < j; ++p) s -= {_at('Lc', 'j', 'p')} * {_at('Lc', 'j', 'p')};"]
     return "\n".join([
         f"typedef {ctype} T_;", array_ptr("M", 2), array_ptr("Lc", 2),
-        "for (int j = 0; j < k; ++j) {",
-        f"  T_ s = {_at('M', 'j', 'j')} + lam2;",
-        f"  for (int p = 0; p < j; ++p) s -= {_at('Lc', 'j', 'p')} * {_at('Lc', 'j', 'p')};",
+        "if (lanes == 1) {",
+        "for (int j = 0; j < k; ++j) {"] + diag + [
         "  const T_ d = wp::sqrt(wp::max(s, T_(1e-30)));",
         f"  {_at('Lc', 'j', 'j')} = d;",
-        "  for (int i = j + 1; i < k; ++i) {",
-        f"    T_ s2 = {_at('M', 'i', 'j')};",
-        f"    for (int p = 0; p < j; ++p) s2 -= {_at('Lc', 'i', 'p')} * {_at('Lc', 'j', 'p')};",
-        f"    {_at('Lc', 'i', 'j')} = s2 / d;",
+        "  for (int i = j + 1; i < k; ++i) {"] + row + [
         "  }",
+        "}",
+        "} else {",
+        "for (int j = 0; j < k; ++j) {",
+        "  if (lane == 0) {"] + diag + [
+        f"  {_at('Lc', 'j', 'j')} = wp::sqrt(wp::max(s, T_(1e-30)));",
+        "  }",
+        "  WP_TILE_SYNC();",
+        f"  const T_ d = {_at('Lc', 'j', 'j')};",
+        "  for (int i = j + 1 + lane; i < k; i += lanes) {"] + row + [
+        "  }",
+        "  WP_TILE_SYNC();",
+        "}",
         "}",
     ])
 
@@ -244,17 +258,26 @@ def cho_solve(ctype: str) -> str:
 
 
 def gram_rhs(ctype: str) -> str:
-    """G = R R^T and ya = R ea, yp = R ep (R = Rc[:k, :r]): the Warp ``gram_rhs`` as plain C++."""
+    """G = R R^T and ya = R ea, yp = R ep (R = Rc[:k, :r]), the entries first, first + stride, ...:
+    the Warp ``gram_rhs`` as plain C++ (same operations per entry, no per-access index checks)."""
+    entry = ["    T_ s = T_(0);",
+             f"    for (int a = 0; a < r; ++a) s += {_at('Rc', 'i', 'a')} * {_at('Rc', 'j', 'a')};",
+             f"    {_at('G', 'i', 'j')} = s; {_at('G', 'j', 'i')} = s;"]
     return "\n".join([
         f"typedef {ctype} T_;", array_ptr("Rc", 2), array_ptr("G", 2), array_ptr("ea"), array_ptr("ep"), array_ptr("ya"), array_ptr("yp"),
-        "for (int i = 0; i < k; ++i) {",
-        "  for (int j = i; j < k; ++j) {",
-        "    T_ s = T_(0);",
-        f"    for (int a = 0; a < r; ++a) s += {_at('Rc', 'i', 'a')} * {_at('Rc', 'j', 'a')};",
-        f"    {_at('G', 'i', 'j')} = s; {_at('G', 'j', 'i')} = s;",
+        "if (stride == 1) {",
+        "  for (int i = 0; i < k; ++i) {",
+        "  for (int j = i; j < k; ++j) {"] + entry + [
+        "  }",
+        "  }",
+        "} else {",
+        "  for (int idx = first; idx < k * k; idx += stride) {",
+        "  const int i = idx / k, j = idx - (idx / k) * k;",
+        "  if (j >= i) {"] + entry + [
+        "  }",
         "  }",
         "}",
-        "for (int i = 0; i < k; ++i) {",
+        "for (int i = first; i < k; i += stride) {",
         "  T_ sa = T_(0), sp = T_(0);",
         f"  for (int a = 0; a < r; ++a) {{ const T_ q = {_at('Rc', 'i', 'a')};"
         f" sa += q * {_at1('ea', 'a')}; sp += q * {_at1('ep', 'a')}; }}",

@@ -22,7 +22,7 @@ import warp as wp
 from .._warp import per_scalar
 from ..control import kernels as CK
 from ..control.kernels import add_path, begin, error_estimate, finish, posture, resolve_level, servo
-from ..control.linalg import block_sync, no_sync
+from ..control.linalg import block_lanes, block_sync, no_sync, one_lane
 from ..control.ranges import joint_limit_level
 from ..dynamics import kernels as DK
 from ..dynamics.algorithms import dynamics_terms
@@ -155,13 +155,14 @@ def record(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: A
 
 @wp.func
 def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: Any, c: Any, tasks: Any, g: Any,
-                  rec: Any, lane: int, lanes: int, sync: wp.Function, marker_rows: wp.Function, jacobi_tol: Any,
+                  rec: Any, lane: int, lanes_of: wp.Function, sync: wp.Function, marker_rows: wp.Function, jacobi_tol: Any,
                   dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
                   cho_solve: wp.Function, gram_rhs: wp.Function):
     """All marker levels of trial t in priority order (rows of missing markers drop out); the
-    marker rows, loops and solves are the build's (see ``resolve_level``). ``lanes`` threads of a
-    block may share a trial (``lane``, barrier ``sync``): each lane builds the rows of every
+    marker rows, loops and solves are the build's (see ``resolve_level``). ``lanes_of()`` threads
+    of a block may share a trial (``lane``, barrier ``sync``): each lane builds the rows of every
     lanes-th marker present, lane 0 grows the support, then the lanes resolve the level."""
+    lanes = lanes_of()
     zero = type(time)(0.0)
     R = c.Jr.shape[1]
     Lt = w.L[t]
@@ -199,7 +200,7 @@ def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: An
                     r += 3
         if lanes > 1:
             sync()
-        cond, added = resolve_level(mdl, t, r, c, tasks, int(slot >= 0), jacobi_tol, lane, lanes, sync, dot_sup,
+        cond, added = resolve_level(mdl, t, r, c, tasks, int(slot >= 0), jacobi_tol, lane, lanes_of, sync, dot_sup,
                                     add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
         if lane == 0 and slot >= 0 and lev < rec.level_err.shape[2]:
             rec.cond[t, slot, lev] = cond
@@ -216,19 +217,20 @@ def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: An
 
 @wp.func
 def task_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: Any, c: Any, tasks: Any, g: Any,
-                rec: Any, lane: int, lanes: int, sync: wp.Function, marker_rows: wp.Function, jacobi_tol: Any,
+                rec: Any, lane: int, lanes_of: wp.Function, sync: wp.Function, marker_rows: wp.Function, jacobi_tol: Any,
                 dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
                 cho_solve: wp.Function, gram_rhs: wp.Function):
     """The joint-limit level (when on) and every marker level, in priority order (the build's
-    marker rows, loops and solves; ``lanes`` threads of a block per trial, see marker_levels)."""
+    marker rows, loops and solves; ``lanes_of()`` threads of a block per trial, see marker_levels)."""
+    lanes = lanes_of()
     if lane == 0:
         begin(mdl, t, c)
     if lanes > 1:
         sync()
     if tasks.jl_on != 0:
-        joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks, jacobi_tol, lane, lanes, sync, dot_sup, add2_sup, mgs_rows,
+        joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks, jacobi_tol, lane, lanes_of, sync, dot_sup, add2_sup, mgs_rows,
                           cholesky, cho_solve, gram_rhs)
-    marker_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, lane, lanes, sync, marker_rows, jacobi_tol, dot_sup,
+    marker_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, lane, lanes_of, sync, marker_rows, jacobi_tol, dot_sup,
                   add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
 
 
@@ -256,7 +258,7 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
                 st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record, torque: wp.array(dtype=scalar)):
         """Dynamics terms, every level, posture: commanded qdd (c.qdd) and ``torque``."""
         step_dynamics(mdl, v, t, st, w, ltdl_inplace)
-        task_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, 0, 1, no_sync, marker_rows, jacobi_tol, dot_sup,
+        task_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, 0, one_lane, no_sync, marker_rows, jacobi_tol, dot_sup,
                     add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
         if use_posture != 0:
             posture(mdl, t, st.q, st.qd, w, c, tasks, refresh, whiten, whitened_force, dot_sup, sub_sup, proj_off)
@@ -297,7 +299,7 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
         t = wp.tid()
         active, time, slot, refresh = clock(t, st, g, rec, prm)
         if active != 0:
-            task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, 0, 1, no_sync,
+            task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, 0, one_lane, no_sync,
                         marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
@@ -311,7 +313,7 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
         if lane < lanes:  # a CPU without cooperative blocks runs one lane per block: lane 0 does it all
             active, time, slot, refresh = clock(t, st, g, rec, prm)
             if active != 0:
-                task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, lane, lanes,
+                task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, lane, block_lanes,
                             block_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve,
                             gram_rhs)
 
