@@ -190,7 +190,7 @@ def test_realtime_one_trial(paper_run):
     """One trial runs many times faster than real time on the CPU (the benchmark measures it
     properly). Not on a GPU: a single trial runs at about half real time (H100, 2026-12-22), the
     latency of one trial's whole step; the lanes that share its task levels shorten it by 1.1 to
-    1.5 times, not to real time."""
+    1.65 times, not to real time."""
     _, _, res = paper_run
     if res.info["device"] != "cpu":
         pytest.skip("a single trial on a GPU runs at about 0.5x real time: one trial's serial step")
