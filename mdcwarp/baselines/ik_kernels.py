@@ -70,7 +70,7 @@ def ik_kernel(mdl: Any, model_id: wp.array(dtype=wp.int32), data_id: wp.array(dt
                 for j in range(i):
                     H[j, i] = H[i, j]
                 H[i, i] = H[i, i] * (type(damping)(1.0) + damping) + prior
-            cholesky(H, Lc, n, zero)
+            cholesky(H, Lc, n, zero, 0, 1)  # one thread per trial
             cho_solve(Lc, n, g)
             for i in range(n):
                 g[i] = -g[i]
