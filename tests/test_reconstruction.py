@@ -198,12 +198,12 @@ def test_realtime_one_trial(paper_run):
 
 
 def test_split_step_equals_fused_step():
-    """The step as four kernels per control step (the GPU's launch plan) gives the same numbers as
-    the fused launch, bit for bit, and so does its task-level kernel with the lanes of a thread
-    block sharing each trial's level rows (the GPU's plan for small batches; here four lanes as
-    cooperative CPU fibers, whose barriers interleave them; generic code, which compiles quickly:
-    the native lanes are checked on a GPU, tests/test_gpu.py). A third trial with absurd gains
-    brings in the range level's rows."""
+    """The step as four kernels per control step (the GPU's launch plan), its task levels with the
+    lanes of a thread block sharing each trial's level rows (the GPU's plan for small batches; here
+    four lanes as cooperative CPU fibers, whose barriers interleave them), gives the fused
+    launch's numbers bit for bit (generic code, which compiles quickly; one thread per trial in
+    the split kernels and the native lanes are checked on a GPU, tests/test_gpu.py). A third trial
+    with absurd gains brings in the range level's rows."""
     import dataclasses
 
     import warp as wp
@@ -213,7 +213,7 @@ def test_split_step_equals_fused_step():
     levels = yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]
     trials = [Trial(TaskSpec()), Trial(TaskSpec(levels=levels)), Trial(TaskSpec(kp=4e8, kv=1e5))]
     out = []
-    for split, lanes in ((False, 1), (True, 1), (True, 4)):
+    for split, lanes in ((False, 1), (True, 4)):
         rec = Reconstruction(model, data, trials, device="cpu", dtype="float64",
                              sim=SimSettings(settle=0.0, chunk=4, kernel_code="generic"))
         rec.plan = dataclasses.replace(rec.plan, lanes=lanes)
@@ -225,13 +225,10 @@ def test_split_step_equals_fused_step():
             wp.config.enable_cpu_blocks = was
         out.append((rec.state.q.numpy().copy(), rec.rec.q.numpy().copy(), rec.rec.bound.numpy().copy(),
                     rec.rec.cond.numpy().copy(), rec.rec.level_err.numpy().copy(), rec.cwork.nr.numpy()[:3].copy()))
-    for other in out[1:]:
-        for a, b in zip(out[0][:3], other[:3]):
-            np.testing.assert_array_equal(a, b)
-    for a, b in zip(out[1][3:], out[2][3:]):  # the recorded level figures of the two split launches
+    for a, b in zip(out[0], out[1]):  # state, recorded q and bound, condition numbers, level errors
         np.testing.assert_array_equal(a, b)
     assert np.isfinite(out[0][2]).all() and np.abs(out[0][0]).max() > 0
-    assert out[2][5][2] > 0  # the range level had rows
+    assert out[1][5][2] > 0  # the range level had rows
 
 
 @pytest.mark.parametrize("root,levels", [("floating", "paper"), ("floating", "full41")])
