@@ -25,9 +25,9 @@ import warp as wp
 from mdcwarp._warp import init, scalar_type
 from mdcwarp.model import build_human
 from mdcwarp.sim import kernels as SK
-from mdcwarp.sim.plan import native_key
+from mdcwarp.sim.plan import LEVEL_LANES, native_key
 
-KERNELS = ("step_kernel",) + SK.SPLIT_KERNELS
+KERNELS = ("step_kernel",) + SK.SPLIT_KERNELS + ("split_levels_lanes_kernel",)
 EIATTR_REGCOUNT, EIATTR_FRAME_SIZE, EIATTR_MIN_STACK_SIZE, EIATTR_MAX_STACK_SIZE = 0x2F, 0x11, 0x12, 0x23
 
 
@@ -87,7 +87,10 @@ def main(argv=None):
             K = SK.step_kernels(s, key if tree == "native" else (), fast)
             for k in KERNELS:
                 d = Path(tmp) / f"{k}_{tree}_{fm}"
-                path = wp.compile_aot_module(getattr(K, k).module, arch=a.arch, module_dir=str(d), use_ptx=False)[0]
+                mod = getattr(K, k).module
+                if k == "split_levels_lanes_kernel":  # one trial per block of lanes: built for that block size
+                    mod.options["block_dim"] = LEVEL_LANES
+                path = wp.compile_aot_module(mod, arch=a.arch, module_dir=str(d), use_ptx=False)[0]
                 res = cubin_resources(Path(path).read_bytes())
                 print(json.dumps({"bench": "kernel_resources", "kernel": k, "kernel_code": tree, "fast_math": fast,
                                   "arch": f"sm_{a.arch}", "dtype": a.dtype, **res}), flush=True)
