@@ -2,7 +2,11 @@
 
 One thread per trial runs ``nsteps`` control steps back to back (trials never interact, so no
 synchronisation is needed between steps), which removes launch overhead on the CPU and keeps
-all intermediate values in the trial's own scratch on a GPU.
+all intermediate values in the trial's own scratch on a GPU. The same step split into four
+kernels per control step serves the GPU (``SPLIT_KERNELS``); for a small batch its task levels
+run as ``split_levels_lanes_kernel``, one trial per thread block whose lanes share each level's
+rows (``lane``, ``lanes_of``, ``sync`` of the functions below; the one-thread kernels pass
+``0, one_lane, no_sync``).
 
 The functions are module-level and generic; ``get(scalar, parent, marker_links, fast_math)``
 assembles the kernels of one build, binding its tree solves, loops and small solves (generic, or
