@@ -200,9 +200,10 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
     ``lanes_of()`` threads of one block may resolve the level together (``lane`` = 0..lanes-1,
     all calling with the same arguments; ``sync`` is the block's barrier; a function, so that the
     one-thread build, ``linalg.one_lane``, compiles with the count known): the projections and the
-    Gram-Schmidt updates, one row per lane at a time, are the level's parallel work; lane 0 takes
-    the serial remainder (basis vectors, the small solves, the bookkeeping). Each row is updated
-    in the order one thread would update it, so the result does not depend on the lane count."""
+    Gram-Schmidt updates (one row per lane at a time), the Gram matrix's entries and each column
+    of its Cholesky factor are the level's parallel work; lane 0 takes the serial remainder (pivot
+    vectors, triangular solves, the z update, the bookkeeping). Every row and entry is computed in
+    the order one thread computes it, so the result does not depend on the lane count."""
     lanes = lanes_of()
     zero = type(tasks.sr_eps)(0.0)
     one = type(tasks.sr_eps)(1.0)

@@ -104,11 +104,6 @@ class LaunchPlan:
         """The step kernels and functions of this plan (built once per key, then cached)."""
         return SK.step_kernels(self.scalar, self.key, self.fast_math)
 
-    def kernels(self, split: bool | None = None) -> list:
-        """The kernels in launch order: the four split kernels or the fused one (``split``
-        None: as the plan runs them)."""
-        return [k for k, _ in self.launches(split)]
-
     def launches(self, split: bool | None = None) -> list:
         """(kernel, threads per block) of each launch in order: the four split kernels of a
         control step (the task levels with ``lanes`` threads per trial where lanes > 1) or the
