@@ -86,7 +86,7 @@ def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=None, spl
     of ``block_dim`` threads (None: the run's, sized to the batch), the task levels with ``lanes``
     threads per trial (None: the run's)."""
     model, rec = _reconstruction(device, T, levels, frames, data, kernel_code, fast_math, trial_pad)
-    if lanes is not None and hasattr(rec.plan, "lanes"):
+    if lanes is not None:
         rec.plan = dataclasses.replace(rec.plan, lanes=int(lanes))
     block_dim = rec.plan.block_dim if block_dim is None else int(block_dim)
     # compile what this configuration launches (only that), before timing
@@ -108,7 +108,7 @@ def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=None, spl
                 markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=med / (nsteps * T),
                 min_s_per_trial_step=best / (nsteps * T), trial_steps_per_s=nsteps * T / med,
                 bytes_per_trial=mem / T, steps_per_launch=nsteps, graph=graph is not None, diverged=int((st == STATUS_DIVERGED).sum()),
-                repeats=repeats, block_dim=block_dim, lanes=getattr(rec.plan, "lanes", 1) if split else 1)
+                repeats=repeats, block_dim=block_dim, lanes=rec.plan.lanes if split else 1)
 
 
 def dmc_stages(device, T, levels, name, repeats, frames, data, block_dim=None, kernel_code="auto", fast_math=True,
@@ -136,7 +136,7 @@ def dmc_stages(device, T, levels, name, repeats, frames, data, block_dim=None, k
     return [dict(bench="dmc_stage", stage=k, kernel_code=rec.kernel_code, fast_math=rec.fast_math,
                  trial_pad=trial_pad, hierarchy=name, device=rec.device, dtype="float32", trials=T, dof=model.n,
                  markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=total[k] / per,
-                 repeats=repeats, block_dim=block_dim, lanes=getattr(rec.plan, "lanes", 1)) for k in SPLIT_KERNELS]
+                 repeats=repeats, block_dim=block_dim, lanes=rec.plan.lanes) for k in SPLIT_KERNELS]
 
 
 def mujoco_warp_anchor(device, T, repeats, steps=20):
