@@ -20,6 +20,7 @@ from .._warp import available_cores
 from ..data.markerdata import MarkerData
 from ..data.outliers import drop_rigid_outliers
 from ..data.readers import read_markers
+from ..fit.functional import functional_centres
 from ..fit.scaling import fit_subject, register_markers, scaled_copy
 from ..fit.synthetic import range_of_motion, tai_chi
 from ..model.human import Model, build_human, markersets_naming
@@ -130,6 +131,19 @@ def _static_trial(dc: DataConf, motion: MarkerData) -> tuple[MarkerData, str]:
     return motion.select(motion.labels, frames=slice(f0, f0 + n)), where
 
 
+def _functional_centres(dc: DataConf, model: Model, static: MarkerData) -> list:
+    """The ball-joint centres of ``data.functional`` (read with the motion's ``data.up``) in the
+    static trial's coordinates; a trial that moves no joint enough gives none, with a WARNING."""
+    if not dc.static:
+        raise ValueError("data.functional needs data.static: the joint centres are placed in the static trial's frame")
+    functional = read_markers(str(dc.functional), **({"up": dc.up} if dc.up else {}))
+    centres = functional_centres(model, static, without_outliers(dc, functional, model))
+    if not centres:
+        log.warning("functional trial %s: no ball joint moved through enough directions to fit its centre (hip, trunk "
+                    "and head circles are needed): the subject is fitted on the static trial alone", dc.functional)
+    return centres
+
+
 def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass: float) -> tuple[Model, dict]:
     """Scale the subject and place its markers (``data.scale``, ``data.register``); returns the
     model and a record of what the offsets were fitted on (written to the summary and the file)."""
@@ -141,10 +155,13 @@ def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass
         raise ValueError(f"data.register={register!r}: use auto (static when data.static is given, else motion), static or motion")
     if register == "auto":
         register = "static" if dc.static else "motion"
+    if dc.functional and not dc.scale:
+        raise ValueError("data.functional gives joint centres to the subject fit: keep data.scale=true, or drop data.functional")
     if dc.scale:
-        model, fit = fit_subject(model, static, mass=mass, fitted_on=where)
+        centres = _functional_centres(dc, model, static) if dc.functional else None
+        model, fit = fit_subject(model, static, mass=mass, fitted_on=where, centres=centres)
         record = {"stature_m": fit.stature, "segment_scale": fit.segment_scale, "static_rms_mm": 1e3 * fit.rms_after,
-                  "warnings": fit.warnings}
+                  "warnings": fit.warnings, "functional_centres": {k: 1e3 * v for k, v in fit.centres.items()}}
     else:
         if model.unplaced_markers:
             raise ValueError(f"marker(s) {model.unplaced_markers} have no offset in the marker set: keep data.scale=true "
@@ -152,7 +169,7 @@ def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass
         model, before, after = register_markers(model, static)
         log.info("markers registered on %s without scaling: fit RMS %.1f mm -> %.1f mm", where, 1e3 * before, 1e3 * after)
         record = {"stature_m": model.stature, "segment_scale": dict(model.segment_scale), "static_rms_mm": 1e3 * after,
-                  "warnings": []}
+                  "warnings": [], "functional_centres": {}}
     record["scaled"] = bool(dc.scale)
     record["offsets_fitted_on"] = where
     if register == "motion" and dc.static:  # opt-in: re-register the offsets on the motion's first second
@@ -294,7 +311,8 @@ def paper_figures_for(result, outdir: str, label: int, k: int) -> list[str]:
 def _subject_attrs(subject: dict) -> dict:
     return {"subject_offsets_fitted_on": subject["offsets_fitted_on"], "subject_registration": subject["registration"],
             "subject_stature_m": subject["stature_m"], "subject_static_rms_mm": subject["static_rms_mm"],
-            "subject_segment_scale": json.dumps(subject["segment_scale"])}
+            "subject_segment_scale": json.dumps(subject["segment_scale"]),
+            "subject_functional_centres_mm": json.dumps(subject.get("functional_centres", {}))}
 
 
 def _solver_for(cfg: TrackConf, b: Batch, k: int, nbatches: int):

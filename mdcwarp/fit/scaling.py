@@ -39,6 +39,7 @@ from ..dynamics import Dynamics
 from ..model.human import MarkerSet, Model, build_human
 from ..model.segments import segment_factor
 from ..model.skeleton import BALL, FIT_RANGE
+from .functional import with_centres
 from .initial import least_squares_posture, rigid_yaw_start
 
 __all__ = ["SubjectFit", "fit_subject", "register_markers", "scaled_copy", "fitted_markerset", "plausibility",
@@ -115,6 +116,7 @@ class SubjectFit:
     prior_limit: dict = field(default_factory=dict)  # marker -> [m] distance beyond which that is reported
     warnings: list = field(default_factory=list)  # plausibility messages
     static_posture: np.ndarray | None = None  # (nq,) the fitted static posture (on the fitted model)
+    centres: dict = field(default_factory=dict)  # functional joint centres held in the fit -> [m] their standard error
 
 
 def _segment_names_of(model: Model) -> list[str]:
@@ -345,7 +347,8 @@ def _factor(model: Model, si: int) -> float:
     return segment_factor(model.segment_scale, model.segment_names[si])
 
 
-def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, fitted_on: str = "") -> tuple[Model, SubjectFit]:
+def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, fitted_on: str = "",
+                centres: list | None = None) -> tuple[Model, SubjectFit]:
     """The subject scaled and its markers placed from a static trial (see the module docstring).
 
     Args:
@@ -353,6 +356,8 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
         static: static frames (their mean position per marker is fitted; markers never valid are left out).
         mass: body mass [kg] (default: the generic model's).
         fitted_on: description of ``static`` for the report.
+        centres: joint centres in ``static``'s coordinates (``fit.functional.functional_centres``):
+            each child segment's origin is held on its centre, within the centre's spread.
 
     Returns:
         (fitted model with registered offsets, :class:`SubjectFit`). Markers the static frames lack
@@ -361,6 +366,7 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
     from scipy.optimize import least_squares  # noqa: PLC0415 (set-up only)
 
     mass = float(generic.body_mass if mass is None else mass)
+    generic, static, virtual = with_centres(generic, static, centres or [])
     names = [m for m in generic.marker_names if m in static.labels]
     if len(names) < 3:
         raise ValueError(f"{static.source}: only {len(names)} of the marker set's labels are in the static trial "
@@ -404,11 +410,13 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
     if unplaced:
         msg = f"marker(s) {unplaced} have no offset in the marker set and no sample in the static trial: dropped"
         log.warning(msg)
-        keep = [i for i, m in enumerate(registered.marker_names) if m not in unplaced]
+    if unplaced or virtual:  # the joint centres were markers of the fit only
+        keep = [i for i, m in enumerate(registered.marker_names) if m not in unplaced + virtual]
         registered = replace(registered, marker_names=[registered.marker_names[i] for i in keep],
                              marker_link=registered.marker_link[keep], marker_offset=registered.marker_offset[keep],
                              marker_offset_sd=registered.marker_offset_sd[keep] if registered.marker_offset_sd.size else registered.marker_offset_sd)
     prior_distance, prior_limit = {}, {}
+    names = [m for m in names if m not in virtual]
     for i, m in enumerate(fitted.marker_names):
         if prob.prior[i] and m in names:
             j = registered.marker_names.index(m)
@@ -418,7 +426,7 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
     report = SubjectFit(stature=registered.stature, segment_scale=seg, fitted_on=fitted_on or static.source,
                         rms_before=before if prob.prior[prob.used].any() else float("nan"), rms_after=after,
                         registered=names, prior_distance=prior_distance, prior_limit=prior_limit,
-                        static_posture=q_static)
+                        static_posture=q_static, centres={v: c.sd for v, c in zip(virtual, centres or [])})
     report.warnings = plausibility(report)
     for w in report.warnings:
         log.warning("implausible subject fit: %s", w)

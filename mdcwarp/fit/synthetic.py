@@ -24,7 +24,8 @@ from ..data.markerdata import MarkerData
 from ..dynamics import Dynamics
 from ..model.human import Model, build_human
 
-__all__ = ["tai_chi_q", "tai_chi", "ROM_POSES", "range_of_motion_q", "range_of_motion", "static_trial", "STATIC_POSE"]
+__all__ = ["tai_chi_q", "tai_chi", "ROM_POSES", "range_of_motion_q", "range_of_motion", "static_trial", "STATIC_POSE",
+           "FUNCTIONAL_CIRCLES", "functional_trial"]
 
 # dof: (offset [rad or m], amplitude of sin(phi), amplitude of cos(phi), amplitude of sin(2 phi))
 _PATTERN = {
@@ -224,3 +225,35 @@ def static_trial(model: Model, pose: dict | None = None, shift=(0.5, -0.2, 0.0),
     q[:3] += np.asarray(shift, float)
     return _markers_of(model, np.tile(q, (int(frames), 1)), rate, noise_mm, 0, 0.0, seed, {"static": True},
                        "synthetic static trial", device)
+
+
+FUNCTIONAL_CIRCLES = (("hip_flexion_r", 35.0, "hip_abduction_r", 25.0), ("hip_flexion_l", 35.0, "hip_abduction_l", 25.0),
+                      ("lumbar_flexion", 25.0, "lumbar_bending", 20.0), ("neck_flexion", 30.0, "neck_bending", 25.0),
+                      ("shoulder_flexion_r", 40.0, "shoulder_abduction_r", 30.0),
+                      ("shoulder_flexion_l", 40.0, "shoulder_abduction_l", 30.0))
+"""A functional trial's moves, one after another: (coordinate, amplitude [deg], coordinate,
+amplitude [deg]) traced as circles (hip circles, trunk and head circles, arm circles)."""
+
+
+def functional_trial(model: Model, circles=FUNCTIONAL_CIRCLES, seconds: float = 4.0, turns: int = 2,
+                     shift=(0.5, -0.2, 0.0), rate: float = 60.0, noise_mm: float = 1.0, seed: int = 1,
+                     device: str = "cpu") -> MarkerData:
+    """A functional trial of ``model``: standing in the static pose (``STATIC_POSE``, the arms
+    down), each of ``circles`` traced ``turns`` times in ``seconds`` [s], its amplitude rising and
+    falling smoothly; ``q_true`` holds the motion."""
+    F = int(round(len(circles) * seconds * rate))
+    t = np.arange(F) / rate
+    base = np.zeros(len(model.coord_names))
+    for name, deg in STATIC_POSE.items():
+        if not name.startswith(("shoulder_abduction", "clavicle")):
+            base[model.coord_names.index(name)] = np.deg2rad(deg)
+    c = np.tile(base, (F, 1))
+    for k, (a, amp_a, b, amp_b) in enumerate(circles):
+        u = np.clip((t - k * seconds) / seconds, 0.0, 1.0)
+        env = np.sin(np.pi * u) ** 2
+        phi = 2 * np.pi * turns * u
+        c[:, model.coord_names.index(a)] += env * np.deg2rad(amp_a) * np.sin(phi)
+        c[:, model.coord_names.index(b)] += env * np.deg2rad(amp_b) * np.cos(phi)
+    q = model.q_from_coordinates(c)
+    q[:, :3] += np.asarray(shift, float)
+    return _markers_of(model, q, rate, noise_mm, 0, 0.0, seed, {"functional": True}, "synthetic functional trial", device)

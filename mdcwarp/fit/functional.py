@@ -1,0 +1,176 @@
+"""Joint centres from a functional trial: the subject moves a joint through a spread of directions
+(hip circles, a "star" of leg swings) and the centre is where the child segment's markers keep
+their distances.
+
+For each ball joint whose parent segment carries three or more markers (enough for a frame) and
+whose child carries one or more, every functional frame's child markers are expressed in the
+parent's frame (a rigid fit of the parent's markers to their static-trial positions), and one
+centre common to all of them is fitted by least squares on the spheres they move on (Gamage and
+Lasenby, J Biomech 35:87, 2002, the multi-marker sphere fit; the per-marker radius is eliminated
+in closed form, which leaves a 3x3 linear system). The centre comes out in the static trial's
+coordinates, as a point of the parent segment: ``fit.scaling.fit_subject`` then holds the child
+segment's origin (the joint centre in this model) on it, with the fit's standard error as the
+spread, which fixes what one static pose leaves open (how far below the pelvis markers the hips
+sit).
+
+A motion that swings a joint in one plane only (running, walking) leaves the centre's position
+along the swing's axis undetermined; its standard error is then large and the joint is left out
+(``MAX_CENTRE_SD``), with the reason in the log.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..data.markerdata import MarkerData
+from ..model.human import Model
+from ..model.skeleton import BALL
+
+__all__ = ["JointCentre", "functional_centres", "with_centres", "rigid_transforms", "sphere_centre", "MAX_CENTRE_SD", "MIN_CENTRE_SD"]
+
+log = logging.getLogger("mdcwarp")
+
+MAX_CENTRE_SD = 0.01
+"""[m] a fitted centre whose standard error (largest over directions) exceeds this is not used:
+the trial did not move the joint through enough directions."""
+MIN_CENTRE_SD = 0.005
+"""[m] the least spread a centre is given in the subject fit: skin moves over the bone, so the
+sphere fit's own error understates how far the centre may be from the joint."""
+MIN_FRAMES = 20
+"""Functional frames in which the parent's frame and a child marker are seen, below which a joint is left out."""
+
+
+@dataclass
+class JointCentre:
+    """A joint centre fitted from a functional trial."""
+
+    segment: str  # the child segment, whose origin is the joint centre
+    parent: str  # the segment whose markers carry the frame
+    position: np.ndarray  # (3,) [m] in the static trial's coordinates
+    sd: float  # [m] standard error of the fit (largest over directions)
+    frames: int  # functional frames used
+    markers: int  # child markers used
+
+
+def rigid_transforms(ref: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Least-squares rigid motions (Kabsch) taking the reference points ``ref`` (K, 3) onto each
+    frame's ``frames`` (F, K, 3): R (F, 3, 3), t (F, 3) with frames[f] ~ ref @ R[f].T + t[f], and
+    the RMS residual per frame (F,) [m]."""
+    c_ref = ref.mean(0)
+    c = frames.mean(1)
+    H = np.einsum("ki,fkj->fij", ref - c_ref, frames - c[:, None])
+    U, _, Vt = np.linalg.svd(H)
+    d = np.sign(np.linalg.det(np.einsum("fij,fjk->fik", U, Vt)))
+    D = np.tile(np.eye(3), (len(frames), 1, 1))
+    D[:, 2, 2] = d
+    R = np.einsum("fji,fjk,fkl->fil", Vt, D, np.transpose(U, (0, 2, 1)))
+    t = c - np.einsum("fij,j->fi", R, c_ref)
+    res = frames - (np.einsum("fij,kj->fki", R, ref) + t[:, None])
+    return R, t, np.sqrt((res ** 2).sum(2).mean(1))
+
+
+def sphere_centre(points: list[np.ndarray], noise: list[np.ndarray] | None = None) -> tuple[np.ndarray, float]:
+    """The common centre of spheres that each marker's positions ``points[i]`` (F_i, 3) [m] lie on
+    (radii free), and its standard error [m] (the largest over directions; inf where the points
+    leave a direction undetermined).
+
+    ``noise[i]`` (3, 3) [m^2], the covariance of marker i's position noise, removes the bias that
+    noise puts into the least-squares sphere (it pulls the centre towards the markers, by about the
+    noise variance over the spread of the positions; Halvorsen, J Biomech 36:999, 2003)."""
+    rows, rhs = [], []
+    M_bias, b_bias = np.zeros((3, 3)), np.zeros(3)
+    for i, x in enumerate(points):
+        mean = x.mean(0)
+        d = x - mean
+        s = (x ** 2).sum(1)
+        rows.append(2.0 * d)
+        rhs.append(s - s.mean())
+        if noise is not None:
+            M_bias += 4.0 * len(x) * noise[i]
+            b_bias += 4.0 * len(x) * noise[i] @ mean
+    A = np.concatenate(rows)
+    y = np.concatenate(rhs)
+    M = A.T @ A - M_bias
+    b = A.T @ y - b_bias
+    w, V = np.linalg.eigh(M)
+    if w[0] <= 1e-12 * max(w[-1], 1e-30):
+        return np.full(3, np.nan), float("inf")
+    c = V @ ((V.T @ b) / w)
+    r = y - A @ c
+    dof = max(len(y) - 3 - len(points), 1)
+    # the algebraic residual is about 2 r_i times the geometric one; the covariance is that of c
+    var = float(r @ r) / dof
+    return c, float(np.sqrt(var / w[0]))
+
+
+def position_noise(x: np.ndarray) -> np.ndarray:
+    """(3, 3) [m^2] covariance of the white noise on a smooth trajectory x (F, 3): from its fourth
+    differences, in which a motion slow against the frame rate vanishes and white noise keeps
+    70 times its variance."""
+    d4 = x[4:] - 4 * x[3:-1] + 6 * x[2:-2] - 4 * x[1:-3] + x[:-4]
+    d4 = d4[np.all(np.isfinite(d4), axis=1)]
+    return d4.T @ d4 / (70.0 * max(len(d4), 1))
+
+
+def functional_centres(model: Model, static: MarkerData, functional: MarkerData) -> list[JointCentre]:
+    """Centres of the ball joints the functional trial moves (see the module docstring), in the
+    coordinates of ``static`` (whose mean marker positions define each parent's frame)."""
+    segs = [model.segment_names[model.dof_segment[link]] if link >= 0 else model.segment_names[0]
+            for link in model.marker_link]
+    out = []
+    for si, name in enumerate(model.segment_names):
+        pi = int(model.segment_parent[si])
+        link = int(model.segment_link[si])
+        if pi < 0 or link < 0 or model.dof_type[link] != BALL:
+            continue
+        parent = model.segment_names[pi]
+        pm = [m for m, s in zip(model.marker_names, segs) if s == parent and m in static.labels and m in functional.labels]
+        cm = [m for m, s in zip(model.marker_names, segs) if s == name and m in static.labels and m in functional.labels]
+        if len(pm) < 3 or not cm:
+            continue
+        with np.errstate(invalid="ignore"):
+            ref = np.nanmean(static.xyz[:, static.index(pm)], axis=0)
+        if not np.all(np.isfinite(ref)) or np.linalg.matrix_rank(ref - ref.mean(0), tol=1e-3) < 2:
+            continue
+        P = functional.xyz[:, functional.index(pm)]
+        ok = np.all(np.isfinite(P), axis=(1, 2))
+        if ok.sum() < MIN_FRAMES:
+            continue
+        R, t, _ = rigid_transforms(ref, P[ok])
+        C = functional.xyz[ok][:, functional.index(cm)]
+        local = np.einsum("fji,fkj->fki", R, C - t[:, None])  # R^T (x - t): in the static parent frame
+        tracks = [local[:, k] for k in range(len(cm)) if np.isfinite(local[:, k]).all(1).sum() >= MIN_FRAMES]
+        if not tracks:
+            continue
+        noise = [position_noise(x) for x in tracks]
+        points = [x[np.isfinite(x).all(1)] for x in tracks]
+        c, sd = sphere_centre(points, noise)
+        if not sd <= MAX_CENTRE_SD:
+            log.info("functional trial %s: the %s-%s joint is not moved through enough directions to fit its centre "
+                     "(standard error %.0f mm > %.0f mm): left to the static fit", functional.source, parent, name,
+                     1e3 * sd, 1e3 * MAX_CENTRE_SD)
+            continue
+        out.append(JointCentre(name, parent, c, sd, int(ok.sum()), len(points)))
+        log.info("functional trial %s: %s-%s joint centre from %d frames and %d markers, standard error %.1f mm",
+                 functional.source, parent, name, int(ok.sum()), len(points), 1e3 * sd)
+    return out
+
+
+def with_centres(model: Model, static: MarkerData, centres: list[JointCentre]) -> tuple[Model, MarkerData, list[str]]:
+    """``model`` and ``static`` with each centre as a marker at its child segment's origin (offset
+    0, spread its standard error, at least ``MIN_CENTRE_SD``), and the names given to them."""
+    names = [f"functional centre {c.parent}-{c.segment}" for c in centres]
+    if not centres:
+        return model, static, names
+    links = [int(model.segment_link[model.segment_names.index(c.segment)]) for c in centres]
+    sd = model.marker_offset_sd if model.marker_offset_sd.shape == (model.nmarkers, 3) else np.full((model.nmarkers, 3), np.nan)
+    m = replace(model, marker_names=list(model.marker_names) + names,
+                marker_link=np.concatenate([model.marker_link, np.array(links, model.marker_link.dtype)]),
+                marker_offset=np.concatenate([model.marker_offset, np.zeros((len(centres), 3))]),
+                marker_offset_sd=np.concatenate([sd, np.array([[max(c.sd, MIN_CENTRE_SD)] * 3 for c in centres])]))
+    pos = np.array([c.position for c in centres])
+    xyz = np.concatenate([static.xyz, np.broadcast_to(pos, (static.nframes, len(centres), 3))], axis=1)
+    return m, replace(static, labels=list(static.labels) + names, xyz=xyz), names

@@ -1,0 +1,123 @@
+"""Joint centres from a functional trial: the sphere fit against a known centre, a motion in one
+plane left out, the centres of a synthetic subject, the subject fit they improve, and the
+``data.functional`` setting of the main job."""
+
+import numpy as np
+import pytest
+
+from conftest import write_trc
+from mdcwarp.dynamics import Dynamics
+from mdcwarp.fit import fit_subject, functional_centres, functional_trial, static_trial
+from mdcwarp.fit.functional import MAX_CENTRE_SD, position_noise, sphere_centre
+from mdcwarp.model import build_human, load_markerset
+from mdcwarp.model.human import MarkerSet
+
+TRUTH_SCALE = {"thigh": 1.04, "torso": 0.95, "upper_arm_l": 1.03}
+
+
+def _cap(centre, radius, frames, rng, half_angle_deg=30.0):
+    """Points on a spherical cap around +z of half-angle ``half_angle_deg`` (a joint's swing)."""
+    th = np.deg2rad(half_angle_deg) * np.sqrt(rng.uniform(0, 1, frames))
+    ph = rng.uniform(0, 2 * np.pi, frames)
+    u = np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], axis=1)
+    return centre + radius * u
+
+
+def test_sphere_centre_finds_a_known_centre_and_its_noise_bias_is_removed():
+    """Three markers 0.15-0.40 m from a known centre, swung over a 30-degree cap with 3 mm noise:
+    the noise-compensated fit is within 1 mm, where the plain least-squares sphere is pulled
+    several mm towards the markers; the noise estimate from fourth differences is the true one
+    within 10 % (the points here are ordered along a smooth path so that differences see noise only)."""
+    rng = np.random.default_rng(3)
+    centre = np.array([0.1, -0.2, 0.9])
+    sigma = 0.003
+    points, noise = [], []
+    for r in (0.15, 0.25, 0.40):
+        t = np.linspace(0, 1, 4000)
+        th = np.deg2rad(30.0) * (0.5 + 0.5 * np.sin(2 * np.pi * 3 * t))
+        ph = 2 * np.pi * 20 * t
+        u = np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], axis=1)
+        x = centre + r * u + rng.normal(0, sigma, (len(t), 3))
+        points.append(x)
+        noise.append(position_noise(x))
+    for n in noise:
+        np.testing.assert_allclose(np.diag(n), sigma ** 2, rtol=0.1)
+    c, sd = sphere_centre(points, noise)
+    plain, _ = sphere_centre(points)
+    assert np.linalg.norm(c - centre) < 1e-3, 1e3 * (c - centre)
+    assert np.linalg.norm(plain - centre) > 3e-3, 1e3 * (plain - centre)
+    assert 0 < sd < 2e-3
+
+
+def test_a_swing_in_one_plane_leaves_the_centre_undetermined():
+    """Markers moved about one axis only (a hinge, or running's hip): the centre along that axis is
+    free, so its standard error is far above MAX_CENTRE_SD (and the joint is left out)."""
+    rng = np.random.default_rng(0)
+    ang = rng.uniform(-0.6, 0.6, 600)
+    points = [np.stack([r * np.sin(ang), np.full_like(ang, y), -r * np.cos(ang)], 1) + rng.normal(0, 1e-3, (600, 3))
+              for r, y in ((0.2, 0.05), (0.35, -0.04))]
+    _, sd = sphere_centre(points, [position_noise(p) for p in points])
+    assert sd > 10 * MAX_CENTRE_SD
+    _, sd_cap = sphere_centre([_cap(np.zeros(3), 0.3, 600, rng)], None)
+    assert sd_cap < MAX_CENTRE_SD  # the same fit on a two-direction swing is determined
+
+
+@pytest.mark.parametrize("markerset", ["cmu41", "delaware"])
+def test_functional_centres_of_a_synthetic_subject(markerset):
+    """Hip, trunk and head circles of a known subject (1 mm noise): the hip centres, and the lumbar
+    and neck centres where the parent segment carries a frame, within 3 mm of the model's joints
+    in the static pose."""
+    truth = build_human(stature=1.86, mass=80.0, segment_scale=TRUTH_SCALE, markerset=markerset)
+    static = static_trial(truth)
+    centres = functional_centres(truth, static, functional_trial(truth))
+    origin = Dynamics(truth, trials=1, dtype="float64").segment_positions(static.q_true[:1])[0]
+    found = {c.segment: c for c in centres}
+    assert {"thigh_r", "thigh_l", "torso"} <= set(found), sorted(found)
+    for seg, c in found.items():
+        err = np.linalg.norm(c.position - origin[truth.segment_names.index(seg)])
+        assert err < 3e-3, (seg, 1e3 * err)
+        assert c.sd < MAX_CENTRE_SD
+
+
+def test_functional_centres_fix_what_a_static_pose_leaves_open():
+    """A marker set of labels and segments only (no offsets) fitted to one static pose cannot tell
+    how far below the pelvis markers the hips sit: stature 1.94 m for a 1.86 m subject, offsets off
+    by 43 mm median. With the functional trial's centres the stature is within 1 cm and the median
+    offset error below 25 mm; with the bundled offsets the median gets no worse."""
+    ms = load_markerset("cmu41")
+    bare = MarkerSet(ms.name, ms.reference_stature, list(ms.labels), list(ms.segments), np.full_like(ms.offsets, np.nan))
+    truth = build_human(stature=1.86, mass=80.0, segment_scale=TRUTH_SCALE, markerset=ms)
+    static = static_trial(truth)
+    centres = functional_centres(truth, static, functional_trial(truth))
+    err = {}
+    for name, generic in (("bare", bare), ("priors", ms)):
+        for use in (False, True):
+            model, fit = fit_subject(build_human(markerset=generic), static, mass=80.0, centres=centres if use else None)
+            err[name, use] = np.median(np.linalg.norm(model.marker_offset - truth.marker_offset, axis=1))
+            assert model.marker_names == truth.marker_names  # the centres are not markers of the result
+            if name == "bare":
+                assert (abs(fit.stature - 1.86) < 0.01) == use, fit.stature
+            if use:
+                assert set(fit.centres) == {f"functional centre {c.parent}-{c.segment}" for c in centres}
+    assert err["bare", True] < 0.025 < err["bare", False], err
+    assert err["priors", True] <= err["priors", False] + 2e-4, err
+
+
+def test_main_job_setting_reads_the_functional_trial(tmp_path):
+    """``data.functional`` (a TRC file) gives the subject fit its joint centres, recorded with their
+    standard errors; without ``data.static`` it is refused with the fix."""
+    from mdcwarp.experiment.config import DataConf
+    from mdcwarp.experiment.track import fit_subject_from_config
+
+    truth = build_human(stature=1.86, mass=80.0, segment_scale=TRUTH_SCALE, markerset="cmu41")
+    static = static_trial(truth)
+    write_trc(tmp_path / "static.trc", static)
+    write_trc(tmp_path / "functional.trc", functional_trial(truth))
+    dc = DataConf(kind="trc", path="motion.trc", up="z", static=str(tmp_path / "static.trc"),
+                  functional=str(tmp_path / "functional.trc"))
+    _, record = fit_subject_from_config(dc, build_human(markerset="cmu41"), static, 80.0)
+    assert {k.split()[-1] for k in record["functional_centres"]} >= {"pelvis-thigh_r", "pelvis-thigh_l", "pelvis-torso"}
+    assert all(0 < v < 1e3 * MAX_CENTRE_SD for v in record["functional_centres"].values())
+    with pytest.raises(ValueError, match="data.functional needs data.static"):
+        fit_subject_from_config(DataConf(kind="trc", path="m.trc", functional=str(tmp_path / "functional.trc")),
+                                build_human(markerset="cmu41"), static, 80.0)
