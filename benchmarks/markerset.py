@@ -4,9 +4,12 @@ recordings, one JSON line per case.
     python benchmarks/markerset.py [--only NAME,...]
 
 Cases:
-- ``synthetic_<set>_<priors|segments_only>``: a static T-pose of a subject 1.86 m tall with longer
-  thighs, a shorter torso and a longer left upper arm, 1 mm noise; the fit's stature and its
-  registered offsets against the truth [mm].
+- ``synthetic_<set>_<priors|segments_only>[_functional]``: a static pose of a subject 1.86 m tall
+  with longer thighs, a shorter torso and a longer left upper arm, 1 mm noise; the fit's stature
+  and its registered offsets against the truth [mm], overall and per segment (median). With
+  ``_functional`` the fit also holds the ball-joint centres of a synthetic functional trial (hip,
+  trunk, head and arm circles, 1 mm noise; ``mdcwarp.fit.functional_trial``), whose distance from
+  the true joints is reported [mm].
 - ``hamner_offsets``: the bundled Delaware set and the same set stripped of its offsets, both fitted
   to subject02_static.trc; the distribution of the distance between their registered offsets [mm].
 - ``hamner_running_<bundled|segments_only>``: the whole running trial, all 40 markers at one level,
@@ -14,6 +17,14 @@ Cases:
   second: RMS error of the controlled markers after 0.5 s [mm].
 - ``gait_c3d_segments_only``: BMClab's Gait.c3d through ``bmc_gait`` (labels and segments only),
   ``markers=all``: RMS [mm] and the fitted stature.
+- ``cmu_<trial>_halves``: the CMU trial's first and second halves each as a functional trial
+  (its first 10 frames as the static one): the joints whose centres each half fits, and where both
+  do, the distance between the two fits [mm] (a repeatability figure; no truth is known).
+- ``hamner_running_as_functional``: the running trial as a functional trial for
+  subject02_static.trc: the joints it fits centres for (none: it swings the hips too little), and,
+  with the swing check off, the distance of its hip centres from those of OpenSim's registered
+  model of the subject (subject02_registered.osim, placed by its pelvis markers) [mm], beside the
+  static fit's own hips; needs opensim.
 Real-data cases read ../shared/data and are skipped where it is absent.
 """
 
@@ -55,8 +66,9 @@ def _dist(d):
             "max": round(float(d.max()), 1)}
 
 
-def synthetic(setname: str, priors: bool) -> dict:
-    from mdcwarp.fit import fit_subject, static_trial
+def synthetic(setname: str, priors: bool, functional: bool = False) -> dict:
+    from mdcwarp.dynamics import Dynamics
+    from mdcwarp.fit import fit_subject, functional_centres, functional_trial, static_trial
     from mdcwarp.model import build_human, load_markerset
 
     ms = load_markerset(setname)
@@ -64,9 +76,18 @@ def synthetic(setname: str, priors: bool) -> dict:
                         markerset=ms)
     static = static_trial(truth)
     t0 = time.perf_counter()
-    model, fit = fit_subject(build_human(markerset=ms if priors else _strip(ms)), static, mass=80.0)
+    row, centres = {}, None
+    if functional:
+        centres = functional_centres(truth, static, functional_trial(truth))
+        origin = Dynamics(truth, trials=1, dtype="float64").segment_positions(static.q_true[:1])[0]
+        row["centre_error_mm"] = {c.segment: round(1e3 * float(np.linalg.norm(c.position - origin[truth.segment_names.index(c.segment)])), 1)
+                                  for c in centres}
+    model, fit = fit_subject(build_human(markerset=ms if priors else _strip(ms)), static, mass=80.0, centres=centres)
     err = 1e3 * np.linalg.norm(model.marker_offset - truth.marker_offset, axis=1)
+    segs = np.array(ms.segments)
+    by_segment = {g: round(float(np.median(err[segs == g])), 1) for g in dict.fromkeys(ms.segments)}
     return {"stature_m": round(fit.stature, 4), "stature_true_m": 1.86, "offset_error_mm": _dist(err),
+            "offset_error_by_segment_mm": by_segment, **row,
             "thigh_r": fit.segment_scale["thigh_r"], "torso": fit.segment_scale["torso"],
             "fit_s": round(time.perf_counter() - t0, 2)}
 
@@ -84,6 +105,54 @@ def hamner_offsets() -> dict:
          for m in fb.registered]
     return {"offset_distance_mm": _dist(d), "stature_bundled_m": round(fb.stature, 3),
             "stature_segments_only_m": round(ff.stature, 3)}
+
+
+def cmu_halves(trial: str) -> dict:
+    from mdcwarp.data import read_markers
+    from mdcwarp.fit import functional_centres
+    from mdcwarp.model import build_human
+
+    d = read_markers(str(SHARED / "cmu" / f"{trial}.c3d"))
+    model = build_human(markerset="cmu41")
+    static = d.select(d.labels, frames=slice(0, 10))
+    half = d.nframes // 2
+    a, b = ({c.segment: c for c in functional_centres(model, static, d.select(d.labels, frames=sl))}
+            for sl in (slice(0, half), slice(half, d.nframes)))
+    return {"frames": d.nframes, "joints_first_half": sorted(a), "joints_second_half": sorted(b),
+            "halves_distance_mm": {s: round(1e3 * float(np.linalg.norm(a[s].position - b[s].position)), 1) for s in a if s in b},
+            "swing_deg": {s: [round(a[s].swing_deg), round(b[s].swing_deg)] for s in a if s in b}}
+
+
+def hamner_running_as_functional() -> dict:
+    import opensim
+
+    from mdcwarp.data import read_markers
+    from mdcwarp.dynamics import Dynamics
+    from mdcwarp.fit import fit_subject, functional_centres
+    from mdcwarp.fit.functional import rigid_transforms
+    from mdcwarp.model import build_human
+
+    folder = SHARED / "opensim" / "Hamner"
+    static = read_markers(str(folder / "subject02_static.trc"))
+    running = read_markers(str(folder / "subject02_running.trc"))
+    osim = opensim.Model(str(folder / "subject02_registered.osim"))
+    state = osim.initSystem()
+    pelvis = ["R.ASIS", "L.ASIS", "V.Sacral"]
+    P = np.array([osim.getMarkerSet().get(m).getLocationInGround(state).to_numpy() for m in pelvis])
+    R, t, _ = rigid_transforms(P, np.nanmean(static.xyz[:, static.index(pelvis)], axis=0)[None])
+    hips = {seg: R[0] @ osim.getJointSet().get(j).getChildFrame().getPositionInGround(state).to_numpy() + t[0]
+            for seg, j in (("thigh_r", "hip_r"), ("thigh_l", "hip_l"))}
+    model = build_human(markerset="delaware")
+    accepted = [c.segment for c in functional_centres(model, static, running)]
+    unchecked = {c.segment: c for c in functional_centres(model, static, running, min_swing_deg=0.0)}
+    fitted, fit = fit_subject(model, static)
+    origin = Dynamics(fitted, trials=1, dtype="float64").segment_positions(fit.static_posture[None])[0]
+    dist = lambda x, s: round(1e3 * float(np.linalg.norm(x - hips[s])), 1)  # noqa: E731
+    return {"joints_fitted": accepted,
+            "unchecked_hip_swing_deg": {s: round(c.swing_deg, 1) for s, c in unchecked.items() if s in hips},
+            "unchecked_hip_sd_mm": {s: round(1e3 * c.sd, 2) for s, c in unchecked.items() if s in hips},
+            "unchecked_hips_to_opensim_mm": {s: dist(c.position, s) for s, c in unchecked.items() if s in hips},
+            "static_fit_hips_to_opensim_mm": {s: dist(origin[fitted.segment_names.index(s)], s) for s in hips}}
 
 
 def _job(overrides):
@@ -144,12 +213,14 @@ def main():
     ap.add_argument("--only", default="", help="comma-separated case names")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp())
-    cases = {f"synthetic_{s}_{'priors' if p else 'segments_only'}": (lambda s=s, p=p: synthetic(s, p))
-             for s in ("cmu41", "delaware") for p in (True, False)}
+    cases = {f"synthetic_{s}_{'priors' if p else 'segments_only'}{'_functional' if f else ''}": (lambda s=s, p=p, f=f: synthetic(s, p, f))
+             for s in ("cmu41", "delaware") for p in (True, False) for f in (False, True)}
     real = {"hamner_offsets": hamner_offsets,
             "hamner_running_bundled": lambda: hamner_running(False, tmp),
             "hamner_running_segments_only": lambda: hamner_running(True, tmp),
-            "gait_c3d_segments_only": gait_c3d}
+            "gait_c3d_segments_only": gait_c3d,
+            "cmu_85_02_halves": lambda: cmu_halves("85_02"), "cmu_135_02_halves": lambda: cmu_halves("135_02"),
+            "hamner_running_as_functional": hamner_running_as_functional}
     cases.update(real)
     only = [x for x in args.only.split(",") if x]
     for name, fn in cases.items():

@@ -8,7 +8,7 @@ import pytest
 from conftest import write_trc
 from mdcwarp.dynamics import Dynamics
 from mdcwarp.fit import fit_subject, functional_centres, functional_trial, static_trial
-from mdcwarp.fit.functional import MAX_CENTRE_SD, position_noise, sphere_centre
+from mdcwarp.fit.functional import MAX_CENTRE_SD, MIN_SWING_DEG, position_noise, sphere_centre, swing
 from mdcwarp.model import build_human, load_markerset
 from mdcwarp.model.human import MarkerSet
 
@@ -58,8 +58,25 @@ def test_a_swing_in_one_plane_leaves_the_centre_undetermined():
               for r, y in ((0.2, 0.05), (0.35, -0.04))]
     _, sd = sphere_centre(points, [position_noise(p) for p in points])
     assert sd > 10 * MAX_CENTRE_SD
-    _, sd_cap = sphere_centre([_cap(np.zeros(3), 0.3, 600, rng)], None)
+    cap = _cap(np.zeros(3), 0.3, 600, rng)
+    c_cap, sd_cap = sphere_centre([cap], None)
     assert sd_cap < MAX_CENTRE_SD  # the same fit on a two-direction swing is determined
+    assert swing([cap], c_cap)[0] > MIN_SWING_DEG  # ... and swings far enough in both directions
+
+
+def test_a_small_swing_is_refused_though_its_statistical_error_is_small():
+    """A sagittal swing of +-30 degrees with +-5 degrees out of plane (a running hip), 0.5 mm noise:
+    the statistical error is well under MAX_CENTRE_SD, but the swing across is under MIN_SWING_DEG,
+    which is what keeps such a joint out of the fit (skin motion is not white noise)."""
+    rng = np.random.default_rng(1)
+    t = np.linspace(0, 20, 2400)
+    flex, abd = np.deg2rad(30) * np.sin(2 * np.pi * t), np.deg2rad(5) * np.sin(2 * np.pi * 0.37 * t)
+    u = np.stack([np.sin(flex) * np.cos(abd), np.sin(abd), -np.cos(flex) * np.cos(abd)], 1)
+    points = [r * u + rng.normal(0, 5e-4, u.shape) for r in (0.25, 0.32)]
+    c, sd = sphere_centre(points, [position_noise(p) for p in points])
+    assert sd < MAX_CENTRE_SD
+    swing_deg, radius, radius_sd = swing(points, c)
+    assert 8.0 < swing_deg < MIN_SWING_DEG and abs(radius - 0.285) < 0.05 and radius_sd < 2e-3
 
 
 @pytest.mark.parametrize("markerset", ["cmu41", "delaware"])

@@ -14,8 +14,13 @@ spread, which fixes what one static pose leaves open (how far below the pelvis m
 sit).
 
 A motion that swings a joint in one plane only (running, walking) leaves the centre's position
-along the swing's axis undetermined; its standard error is then large and the joint is left out
-(``MAX_CENTRE_SD``), with the reason in the log.
+along the swing's axis undetermined, and one that swings it little lets skin motion, which the
+statistical error does not see, move the centre by centimetres. A joint is therefore left out,
+with the reason in the log, where its standard error exceeds ``MAX_CENTRE_SD``, where its child
+markers swing through less than ``MIN_SWING_DEG`` in their least-moved direction, where the
+centre lands within ``MIN_RADIUS`` of them (markers that slide about a point of their own), or
+where their distances from it vary by more than ``MAX_RADIUS_SD`` (markers that do not move
+rigidly with the joint: skin, a loose cluster, a frame from markers that slide).
 """
 
 from __future__ import annotations
@@ -29,7 +34,8 @@ from ..data.markerdata import MarkerData
 from ..model.human import Model
 from ..model.skeleton import BALL
 
-__all__ = ["JointCentre", "functional_centres", "with_centres", "rigid_transforms", "sphere_centre", "MAX_CENTRE_SD", "MIN_CENTRE_SD"]
+__all__ = ["JointCentre", "functional_centres", "with_centres", "rigid_transforms", "sphere_centre", "swing",
+           "MAX_CENTRE_SD", "MIN_CENTRE_SD", "MIN_SWING_DEG", "MIN_RADIUS", "MAX_RADIUS_SD"]
 
 log = logging.getLogger("mdcwarp")
 
@@ -39,6 +45,16 @@ the trial did not move the joint through enough directions."""
 MIN_CENTRE_SD = 0.005
 """[m] the least spread a centre is given in the subject fit: skin moves over the bone, so the
 sphere fit's own error understates how far the centre may be from the joint."""
+MIN_SWING_DEG = 25.0
+"""[deg] the least swing (1st to 99th percentile of a child marker's direction from the centre, in
+the direction it moves least, median over the markers) a joint's centre is fitted from: running
+swings the hips through 17-19 degrees out of the sagittal plane, and their centres then land
+4-5 cm from those of OpenSim's model of the same subject while their standard error is under 1 mm."""
+MIN_RADIUS = 0.08
+"""[m] the least median distance of the child markers from a fitted centre."""
+MAX_RADIUS_SD = 0.01
+"""[m] the most the child markers' distances from the centre may vary (standard deviation over the
+frames, median over the markers)."""
 MIN_FRAMES = 20
 """Functional frames in which the parent's frame and a child marker are seen, below which a joint is left out."""
 
@@ -53,6 +69,7 @@ class JointCentre:
     sd: float  # [m] standard error of the fit (largest over directions)
     frames: int  # functional frames used
     markers: int  # child markers used
+    swing_deg: float  # [deg] the child markers' swing in their least-moved direction (see MIN_SWING_DEG)
 
 
 def rigid_transforms(ref: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -106,6 +123,25 @@ def sphere_centre(points: list[np.ndarray], noise: list[np.ndarray] | None = Non
     return c, float(np.sqrt(var / w[0]))
 
 
+def swing(points: list[np.ndarray], centre: np.ndarray) -> tuple[float, float, float]:
+    """How markers ``points[i]`` (F_i, 3) [m] move about ``centre`` (3,), each a median over the
+    markers: the 1st-99th percentile range [deg] of their direction in the direction it varies
+    least (across the mean direction), their distance from the centre [m] and its standard
+    deviation over the frames [m]."""
+    ranges, radii, spreads = [], [], []
+    for x in points:
+        u = x - centre
+        r = np.linalg.norm(u, axis=1)
+        u = u / r[:, None]
+        _, V = np.linalg.eigh(np.cov(u.T))
+        minor = u @ V[:, 1]  # V[:, 2] is about the mean direction, V[:, 0] along it
+        ranges.append(np.degrees(np.arcsin(np.clip(np.percentile(minor, 99), -1, 1))
+                                 - np.arcsin(np.clip(np.percentile(minor, 1), -1, 1))))
+        radii.append(np.median(r))
+        spreads.append(np.std(r))
+    return float(np.median(ranges)), float(np.median(radii)), float(np.median(spreads))
+
+
 def position_noise(x: np.ndarray) -> np.ndarray:
     """(3, 3) [m^2] covariance of the white noise on a smooth trajectory x (F, 3): from its fourth
     differences, in which a motion slow against the frame rate vanishes and white noise keeps
@@ -115,7 +151,8 @@ def position_noise(x: np.ndarray) -> np.ndarray:
     return d4.T @ d4 / (70.0 * max(len(d4), 1))
 
 
-def functional_centres(model: Model, static: MarkerData, functional: MarkerData) -> list[JointCentre]:
+def functional_centres(model: Model, static: MarkerData, functional: MarkerData,
+                       min_swing_deg: float = MIN_SWING_DEG) -> list[JointCentre]:
     """Centres of the ball joints the functional trial moves (see the module docstring), in the
     coordinates of ``static`` (whose mean marker positions define each parent's frame)."""
     segs = [model.segment_names[model.dof_segment[link]] if link >= 0 else model.segment_names[0]
@@ -148,14 +185,19 @@ def functional_centres(model: Model, static: MarkerData, functional: MarkerData)
         noise = [position_noise(x) for x in tracks]
         points = [x[np.isfinite(x).all(1)] for x in tracks]
         c, sd = sphere_centre(points, noise)
-        if not sd <= MAX_CENTRE_SD:
+        swing_deg, radius, radius_sd = swing(points, c) if np.isfinite(sd) else (0.0, 0.0, np.inf)
+        why = (f"standard error {1e3 * sd:.0f} mm > {1e3 * MAX_CENTRE_SD:.0f} mm" if not sd <= MAX_CENTRE_SD else
+               f"swing {swing_deg:.0f} deg < {min_swing_deg:.0f} deg" if swing_deg < min_swing_deg else
+               f"centre {1e3 * radius:.0f} mm from its markers < {1e3 * MIN_RADIUS:.0f} mm" if radius < MIN_RADIUS else
+               f"distances from the centre vary by {1e3 * radius_sd:.0f} mm > {1e3 * MAX_RADIUS_SD:.0f} mm"
+               if radius_sd > MAX_RADIUS_SD else "")
+        if why:
             log.info("functional trial %s: the %s-%s joint is not moved through enough directions to fit its centre "
-                     "(standard error %.0f mm > %.0f mm): left to the static fit", functional.source, parent, name,
-                     1e3 * sd, 1e3 * MAX_CENTRE_SD)
+                     "(%s): left to the static fit", functional.source, parent, name, why)
             continue
-        out.append(JointCentre(name, parent, c, sd, int(ok.sum()), len(points)))
-        log.info("functional trial %s: %s-%s joint centre from %d frames and %d markers, standard error %.1f mm",
-                 functional.source, parent, name, int(ok.sum()), len(points), 1e3 * sd)
+        out.append(JointCentre(name, parent, c, sd, int(ok.sum()), len(points), swing_deg))
+        log.info("functional trial %s: %s-%s joint centre from %d frames and %d markers swinging %.0f deg, standard "
+                 "error %.1f mm", functional.source, parent, name, int(ok.sum()), len(points), swing_deg, 1e3 * sd)
     return out
 
 

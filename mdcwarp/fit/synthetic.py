@@ -228,7 +228,7 @@ def static_trial(model: Model, pose: dict | None = None, shift=(0.5, -0.2, 0.0),
 
 
 FUNCTIONAL_CIRCLES = (("hip_flexion_r", 35.0, "hip_abduction_r", 25.0), ("hip_flexion_l", 35.0, "hip_abduction_l", 25.0),
-                      ("lumbar_flexion", 25.0, "lumbar_bending", 20.0), ("neck_flexion", 30.0, "neck_bending", 25.0),
+                      ("lumbar_flexion", 30.0, "lumbar_bending", 25.0), ("neck_flexion", 30.0, "neck_bending", 25.0),
                       ("shoulder_flexion_r", 40.0, "shoulder_abduction_r", 30.0),
                       ("shoulder_flexion_l", 40.0, "shoulder_abduction_l", 30.0))
 """A functional trial's moves, one after another: (coordinate, amplitude [deg], coordinate,
