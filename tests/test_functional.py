@@ -115,7 +115,7 @@ def test_functional_centres_fix_what_a_static_pose_leaves_open():
             if name == "bare":
                 assert (abs(fit.stature - 1.86) < 0.01) == use, fit.stature
             if use:
-                assert set(fit.centres) == {f"functional centre {c.parent}-{c.segment}" for c in centres}
+                assert set(fit.centres) == {f"{c.parent}-{c.segment}" for c in centres}
     assert err["bare", True] < 0.025 < err["bare", False], err
     assert err["priors", True] <= err["priors", False] + 2e-4, err
 
@@ -133,7 +133,7 @@ def test_main_job_setting_reads_the_functional_trial(tmp_path):
     dc = DataConf(kind="trc", path="motion.trc", up="z", static=str(tmp_path / "static.trc"),
                   functional=str(tmp_path / "functional.trc"))
     _, record = fit_subject_from_config(dc, build_human(markerset="cmu41"), static, 80.0)
-    assert {k.split()[-1] for k in record["functional_centres"]} >= {"pelvis-thigh_r", "pelvis-thigh_l", "pelvis-torso"}
+    assert set(record["functional_centres"]) >= {"pelvis-thigh_r", "pelvis-thigh_l", "pelvis-torso"}
     assert all(0 < v < 1e3 * MAX_CENTRE_SD for v in record["functional_centres"].values())
     with pytest.raises(ValueError, match="data.functional needs data.static"):
         fit_subject_from_config(DataConf(kind="trc", path="m.trc", functional=str(tmp_path / "functional.trc")),

@@ -116,7 +116,7 @@ class SubjectFit:
     prior_limit: dict = field(default_factory=dict)  # marker -> [m] distance beyond which that is reported
     warnings: list = field(default_factory=list)  # plausibility messages
     static_posture: np.ndarray | None = None  # (nq,) the fitted static posture (on the fitted model)
-    centres: dict = field(default_factory=dict)  # functional joint centres held in the fit -> [m] their standard error
+    centres: dict = field(default_factory=dict)  # "parent-child" joint -> [m] standard error of its functional centre held in the fit
 
 
 def _segment_names_of(model: Model) -> list[str]:
@@ -426,7 +426,7 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
     report = SubjectFit(stature=registered.stature, segment_scale=seg, fitted_on=fitted_on or static.source,
                         rms_before=before if prob.prior[prob.used].any() else float("nan"), rms_after=after,
                         registered=names, prior_distance=prior_distance, prior_limit=prior_limit,
-                        static_posture=q_static, centres={v: c.sd for v, c in zip(virtual, centres or [])})
+                        static_posture=q_static, centres={f"{c.parent}-{c.segment}": c.sd for c in centres or []})
     report.warnings = plausibility(report)
     for w in report.warnings:
         log.warning("implausible subject fit: %s", w)
