@@ -122,7 +122,8 @@ def test_functional_centres_fix_what_a_static_pose_leaves_open():
 
 def test_main_job_setting_reads_the_functional_trial(tmp_path):
     """``data.functional`` (a TRC file) gives the subject fit its joint centres, recorded with their
-    standard errors; without ``data.static`` it is refused with the fix."""
+    standard errors, in the main job and the marker-set job; in the main job without ``data.static``
+    it is refused with the fix."""
     from mdcwarp.experiment.config import DataConf
     from mdcwarp.experiment.track import fit_subject_from_config
 
@@ -135,6 +136,11 @@ def test_main_job_setting_reads_the_functional_trial(tmp_path):
     _, record = fit_subject_from_config(dc, build_human(markerset="cmu41"), static, 80.0)
     assert set(record["functional_centres"]) >= {"pelvis-thigh_r", "pelvis-thigh_l", "pelvis-torso"}
     assert all(0 < v < 1e3 * MAX_CENTRE_SD for v in record["functional_centres"].values())
+    from mdcwarp.experiment.markerset import run_markerset  # the marker-set job takes it too
+
+    out = run_markerset({"data": {"kind": "trc", "path": str(tmp_path / "static.trc"), "up": "z", "functional": dc.functional},
+                         "model": {"markerset": "cmu41", "mass": 80.0}, "out": str(tmp_path / "fitted.yaml")}, str(tmp_path))
+    assert "Joint centres from the functional trial" in open(out).read() and "pelvis-thigh_r" in open(out).read()
     with pytest.raises(ValueError, match="data.functional needs data.static"):
         fit_subject_from_config(DataConf(kind="trc", path="m.trc", functional=str(tmp_path / "functional.trc")),
                                 build_human(markerset="cmu41"), static, 80.0)

@@ -131,11 +131,9 @@ def _static_trial(dc: DataConf, motion: MarkerData) -> tuple[MarkerData, str]:
     return motion.select(motion.labels, frames=slice(f0, f0 + n)), where
 
 
-def _functional_centres(dc: DataConf, model: Model, static: MarkerData) -> list:
+def functional_centres_of(dc: DataConf, model: Model, static: MarkerData) -> list:
     """The ball-joint centres of ``data.functional`` (read with the motion's ``data.up``) in the
     static trial's coordinates; a trial that moves no joint enough gives none, with a WARNING."""
-    if not dc.static:
-        raise ValueError("data.functional needs data.static: the joint centres are placed in the static trial's frame")
     functional = read_markers(str(dc.functional), **({"up": dc.up} if dc.up else {}))
     centres = functional_centres(model, static, without_outliers(dc, functional, model))
     if not centres:
@@ -158,7 +156,9 @@ def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass
     if dc.functional and not dc.scale:
         raise ValueError("data.functional gives joint centres to the subject fit: keep data.scale=true, or drop data.functional")
     if dc.scale:
-        centres = _functional_centres(dc, model, static) if dc.functional else None
+        if dc.functional and not dc.static:
+            raise ValueError("data.functional needs data.static: the joint centres are placed in the static trial's frame")
+        centres = functional_centres_of(dc, model, static) if dc.functional else None
         model, fit = fit_subject(model, static, mass=mass, fitted_on=where, centres=centres)
         record = {"stature_m": fit.stature, "segment_scale": fit.segment_scale, "static_rms_mm": 1e3 * fit.rms_after,
                   "warnings": fit.warnings, "functional_centres": {k: 1e3 * v for k, v in fit.centres.items()}}
