@@ -23,7 +23,8 @@ at the posture that fits the markers best with each weighted by how well its off
 One static pose leaves some things open without priors: how far below the pelvis markers the hip
 centres sit, and the turn of a segment about its own axis when its markers surround it. The
 fitted set then places markers a few centimetres from where offsets taken from an atlas would
-(benchmarks/markerset.py); motion registration, or priors, close most of that gap.
+(benchmarks/markerset.py); motion registration, or priors, close most of that gap, and the
+ball-joint centres of a functional trial (``centres``, from ``fit.functional``) fix the first.
 """
 
 from __future__ import annotations
