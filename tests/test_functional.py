@@ -2,6 +2,8 @@
 plane left out, the centres of a synthetic subject, the subject fit they improve, and the
 ``data.functional`` setting of the main job."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -94,6 +96,22 @@ def test_functional_centres_of_a_synthetic_subject(markerset):
         err = np.linalg.norm(c.position - origin[truth.segment_names.index(seg)])
         assert err < 3e-3, (seg, 1e3 * err)
         assert c.sd < MAX_CENTRE_SD
+
+
+def test_markers_sliding_on_their_segment_keep_its_joint_out():
+    """The right thigh's markers slide 30 mm up and down the thigh while the hips circle (skin
+    motion): their distances from the centre vary by more than MAX_RADIUS_SD, so the right hip
+    is left out; the left one, untouched, is kept."""
+    truth = build_human(stature=1.86, mass=80.0, segment_scale=TRUTH_SCALE, markerset="cmu41")
+    static = static_trial(truth)
+    functional = functional_trial(truth)
+    segs = [truth.segment_names[truth.dof_segment[link]] for link in truth.marker_link]
+    right = functional.index([m for m, s in zip(truth.marker_names, segs) if s == "thigh_r"])
+    t = np.arange(functional.nframes) / functional.rate
+    xyz = functional.xyz.copy()
+    xyz[:, right, 2] += 0.03 * np.sin(2 * np.pi * 0.7 * t)[:, None]
+    found = {c.segment for c in functional_centres(truth, static, replace(functional, xyz=xyz))}
+    assert "thigh_l" in found and "thigh_r" not in found, found
 
 
 def test_functional_centres_fix_what_a_static_pose_leaves_open():
