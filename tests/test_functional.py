@@ -118,24 +118,20 @@ def test_functional_centres_fix_what_a_static_pose_leaves_open():
     """A marker set of labels and segments only (no offsets) fitted to one static pose cannot tell
     how far below the pelvis markers the hips sit: stature 1.94 m for a 1.86 m subject, offsets off
     by 43 mm median. With the functional trial's centres the stature is within 1 cm and the median
-    offset error below 25 mm; with the bundled offsets the median gets no worse."""
+    offset error below 25 mm (with the bundled offsets as priors: benchmarks/markerset.py)."""
     ms = load_markerset("cmu41")
     bare = MarkerSet(ms.name, ms.reference_stature, list(ms.labels), list(ms.segments), np.full_like(ms.offsets, np.nan))
     truth = build_human(stature=1.86, mass=80.0, segment_scale=TRUTH_SCALE, markerset=ms)
     static = static_trial(truth)
     centres = functional_centres(truth, static, functional_trial(truth))
     err = {}
-    for name, generic in (("bare", bare), ("priors", ms)):
-        for use in (False, True):
-            model, fit = fit_subject(build_human(markerset=generic), static, mass=80.0, centres=centres if use else None)
-            err[name, use] = np.median(np.linalg.norm(model.marker_offset - truth.marker_offset, axis=1))
-            assert model.marker_names == truth.marker_names  # the centres are not markers of the result
-            if name == "bare":
-                assert (abs(fit.stature - 1.86) < 0.01) == use, fit.stature
-            if use:
-                assert set(fit.centres) == {f"{c.parent}-{c.segment}" for c in centres}
-    assert err["bare", True] < 0.025 < err["bare", False], err
-    assert err["priors", True] <= err["priors", False] + 2e-4, err
+    for use in (False, True):
+        model, fit = fit_subject(build_human(markerset=bare), static, mass=80.0, centres=centres if use else None)
+        err[use] = np.median(np.linalg.norm(model.marker_offset - truth.marker_offset, axis=1))
+        assert model.marker_names == truth.marker_names  # the centres are not markers of the result
+        assert (abs(fit.stature - 1.86) < 0.01) == use, fit.stature
+        assert set(fit.centres) == ({f"{c.parent}-{c.segment}" for c in centres} if use else set())
+    assert err[True] < 0.025 < err[False], err
 
 
 def test_main_job_setting_reads_the_functional_trial(tmp_path):
