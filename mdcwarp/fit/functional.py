@@ -47,9 +47,9 @@ MIN_CENTRE_SD = 0.005
 sphere fit's own error understates how far the centre may be from the joint."""
 MIN_SWING_DEG = 25.0
 """[deg] the least swing (1st to 99th percentile of a child marker's direction from the centre, in
-the direction it moves least, median over the markers) a joint's centre is fitted from: running
-swings the hips through 17-19 degrees out of the sagittal plane, and their centres then land
-4-5 cm from those of OpenSim's model of the same subject while their standard error is under 1 mm."""
+the direction it moves least, median over the markers) a joint's centre is fitted from: below it
+skin motion, which the standard error does not see, decides the centre (running's hips swing
+17-19 degrees out of the sagittal plane: benchmarks/markerset.py, hamner_running_as_functional)."""
 MIN_RADIUS = 0.08
 """[m] the least median distance of the child markers from a fitted centre."""
 MAX_RADIUS_SD = 0.01
@@ -134,7 +134,7 @@ def swing(points: list[np.ndarray], centre: np.ndarray) -> tuple[float, float, f
         r = np.linalg.norm(u, axis=1)
         u = u / r[:, None]
         _, V = np.linalg.eigh(np.cov(u.T))
-        minor = u @ V[:, 1]  # V[:, 2] is about the mean direction, V[:, 0] along it
+        minor = u @ V[:, 1]  # unit vectors vary least along their mean (V[:, 0]); V[:, 2] is the main swing
         ranges.append(np.degrees(np.arcsin(np.clip(np.percentile(minor, 99), -1, 1))
                                  - np.arcsin(np.clip(np.percentile(minor, 1), -1, 1))))
         radii.append(np.median(r))
@@ -192,8 +192,8 @@ def functional_centres(model: Model, static: MarkerData, functional: MarkerData,
                f"distances from the centre vary by {1e3 * radius_sd:.0f} mm > {1e3 * MAX_RADIUS_SD:.0f} mm"
                if radius_sd > MAX_RADIUS_SD else "")
         if why:
-            log.info("functional trial %s: the %s-%s joint is not moved through enough directions to fit its centre "
-                     "(%s): left to the static fit", functional.source, parent, name, why)
+            log.info("functional trial %s: no centre for the %s-%s joint (%s): left to the static fit",
+                     functional.source, parent, name, why)
             continue
         out.append(JointCentre(name, parent, c, sd, int(ok.sum()), len(points), swing_deg))
         log.info("functional trial %s: %s-%s joint centre from %d frames and %d markers swinging %.0f deg, standard "
