@@ -34,7 +34,7 @@ from ..data.markerdata import MarkerData
 from ..model.human import Model
 from ..model.skeleton import BALL
 
-__all__ = ["JointCentre", "functional_centres", "with_centres", "rigid_transforms", "sphere_centre", "swing",
+__all__ = ["JointCentre", "functional_centres", "with_centres", "marker_segments", "rigid_transforms", "sphere_centre", "swing",
            "MAX_CENTRE_SD", "MIN_CENTRE_SD", "MIN_SWING_DEG", "MIN_RADIUS", "MAX_RADIUS_SD"]
 
 log = logging.getLogger("mdcwarp")
@@ -70,6 +70,12 @@ class JointCentre:
     frames: int  # functional frames used
     markers: int  # child markers used
     swing_deg: float  # [deg] the child markers' swing in their least-moved direction (see MIN_SWING_DEG)
+
+
+def marker_segments(model: Model) -> list[str]:
+    """The segment each of ``model``'s markers sits on."""
+    return [model.segment_names[model.dof_segment[link]] if link >= 0 else model.segment_names[0]
+            for link in model.marker_link]
 
 
 def rigid_transforms(ref: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -155,8 +161,7 @@ def functional_centres(model: Model, static: MarkerData, functional: MarkerData,
                        min_swing_deg: float = MIN_SWING_DEG) -> list[JointCentre]:
     """Centres of the ball joints the functional trial moves (see the module docstring), in the
     coordinates of ``static`` (whose mean marker positions define each parent's frame)."""
-    segs = [model.segment_names[model.dof_segment[link]] if link >= 0 else model.segment_names[0]
-            for link in model.marker_link]
+    segs = marker_segments(model)
     out = []
     for si, name in enumerate(model.segment_names):
         pi = int(model.segment_parent[si])

@@ -40,7 +40,7 @@ from ..dynamics import Dynamics
 from ..model.human import MarkerSet, Model, build_human
 from ..model.segments import segment_factor
 from ..model.skeleton import BALL, FIT_RANGE
-from .functional import with_centres
+from .functional import marker_segments, with_centres
 from .initial import least_squares_posture, rigid_yaw_start
 
 __all__ = ["SubjectFit", "fit_subject", "register_markers", "scaled_copy", "fitted_markerset", "plausibility",
@@ -120,11 +120,6 @@ class SubjectFit:
     centres: dict = field(default_factory=dict)  # "parent-child" joint -> [m] standard error of its functional centre held in the fit
 
 
-def _segment_names_of(model: Model) -> list[str]:
-    return [model.segment_names[model.dof_segment[link]] if link >= 0 else model.segment_names[0]
-            for link in model.marker_link]
-
-
 def scaled_copy(model: Model, stature_factor: float = 1.0, segment_scale: dict | None = None,
                 mass: float | None = None) -> Model:
     """``model`` with stature x ``stature_factor``, segment factors overridden and body mass
@@ -140,7 +135,7 @@ def scaled_copy(model: Model, stature_factor: float = 1.0, segment_scale: dict |
         old = model.segment_scale.get(name, model.segment_scale.get(group, 1.0))
         rel[name] = seg.get(name, seg.get(group, 1.0)) / old
     offs = model.marker_offset.copy()
-    for i, sname in enumerate(_segment_names_of(model)):
+    for i, sname in enumerate(marker_segments(model)):
         offs[i] = offs[i] * k * rel[sname]
     return replace(new, marker_names=list(model.marker_names), marker_link=model.marker_link.copy(), marker_offset=offs,
                    marker_offset_sd=model.marker_offset_sd.copy())
@@ -199,7 +194,7 @@ class _Problem:
         self.mass = mass
         self.X = targets  # (K, 3) [m] static positions of the markers used (model order)
         self.used = np.flatnonzero(np.all(np.isfinite(targets), axis=1))
-        self.seg_of = np.array([generic.segment_names.index(s) for s in _segment_names_of(generic)])
+        self.seg_of = np.array([generic.segment_names.index(s) for s in marker_segments(generic)])
         self.prior = np.all(np.isfinite(generic.marker_offset), axis=1)
         self.prior_sd = _prior_sd(generic)
         self.nseg = len(generic.segment_names)
@@ -481,6 +476,6 @@ def plausibility(fit: SubjectFit) -> list[str]:
 def fitted_markerset(model: Model, name: str) -> MarkerSet:
     """The registered markers of a fitted model as a marker set at its stature (segment factors
     divided out), ready to be written with ``MarkerSet.to_yaml`` and reused as priors."""
-    segs = _segment_names_of(model)
+    segs = marker_segments(model)
     offs = np.array([o / _factor(model, model.segment_names.index(s)) for o, s in zip(model.marker_offset, segs)])
     return MarkerSet(name, model.stature, list(model.marker_names), segs, offs.reshape(-1, 3))
