@@ -8,8 +8,8 @@ Cases:
   with longer thighs, a shorter torso and a longer left upper arm, 1 mm noise; the fit's stature
   and its registered offsets against the truth [mm], overall and per segment (median). With
   ``_functional`` the fit also holds the ball-joint centres of a synthetic functional trial (hip,
-  trunk, head and arm circles, 1 mm noise; ``mdcwarp.fit.functional_trial``), whose distance from
-  the true joints is reported [mm].
+  trunk, head and arm circles, knee bends, 1 mm noise; ``mdcwarp.fit.functional_trial``), whose
+  distance from the true joints is reported [mm] (a hinge's: of the true joint from its axis).
 - ``hamner_offsets``: the bundled Delaware set and the same set stripped of its offsets, both fitted
   to subject02_static.trc; the distribution of the distance between their registered offsets [mm].
 - ``hamner_running_<bundled|segments_only>``: the whole running trial, all 40 markers at one level,
@@ -80,8 +80,11 @@ def synthetic(setname: str, priors: bool, functional: bool = False) -> dict:
     if functional:
         centres = functional_centres(truth, static, functional_trial(truth))
         origin = Dynamics(truth, trials=1, dtype="float64").segment_positions(static.q_true[:1])[0]
-        row["centre_error_mm"] = {c.segment: round(1e3 * float(np.linalg.norm(c.position - origin[truth.segment_names.index(c.segment)])), 1)
-                                  for c in centres}
+        def off(c):  # a hinge's centre: the true joint's distance from its axis
+            d = origin[truth.segment_names.index(c.segment)] - c.position
+            return round(1e3 * float(np.linalg.norm(d if c.axis is None else d - (d @ c.axis) * c.axis)), 1)
+
+        row["centre_error_mm"] = {c.segment: off(c) for c in centres}
     model, fit = fit_subject(build_human(markerset=ms if priors else _strip(ms)), static, mass=80.0, centres=centres)
     err = 1e3 * np.linalg.norm(model.marker_offset - truth.marker_offset, axis=1)
     segs = np.array(ms.segments)

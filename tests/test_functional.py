@@ -10,7 +10,19 @@ import pytest
 from conftest import write_trc
 from mdcwarp.dynamics import Dynamics
 from mdcwarp.fit import fit_subject, functional_centres, functional_trial, static_trial
-from mdcwarp.fit.functional import MAX_CENTRE_SD, MIN_SWING_DEG, position_noise, sphere_centre, swing
+from mdcwarp.fit.functional import (
+    AXIS_POINT,
+    AXIS_SD,
+    MAX_CENTRE_SD,
+    MIN_CENTRE_SD,
+    MIN_SWING_DEG,
+    JointCentre,
+    hinge_axis,
+    position_noise,
+    sphere_centre,
+    swing,
+    with_centres,
+)
 from mdcwarp.model import build_human, load_markerset
 from mdcwarp.model.human import MarkerSet
 
@@ -66,6 +78,49 @@ def test_a_swing_in_one_plane_leaves_the_centre_undetermined():
     assert swing([cap], c_cap)[0] > MIN_SWING_DEG  # ... and swings far enough in both directions
 
 
+def test_hinge_axis_finds_a_known_axis():
+    """Three markers turning 0-70 degrees about a known tilted axis (a knee), 1 mm noise: the fitted
+    axis within 1 degree of it and its line within 1 mm of the true one; the point lies level with
+    the markers' centroid along the axis."""
+    rng = np.random.default_rng(5)
+    axis = np.array([0.1, 0.98, 0.05]) / np.linalg.norm([0.1, 0.98, 0.05])
+    point = np.array([0.3, -0.1, 0.5])
+    e1 = np.cross(axis, [0.0, 0.0, 1.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    ang = np.deg2rad(35.0) * (1 - np.cos(np.linspace(0, 12 * np.pi, 1500)))
+    points = []
+    for r, h, a0 in ((0.12, 0.04, 0.3), (0.25, -0.05, 0.0), (0.38, 0.0, -0.4)):
+        x = point + h * axis + r * (np.outer(np.cos(ang + a0), e1) + np.outer(np.sin(ang + a0), e2))
+        points.append(x + rng.normal(0, 1e-3, x.shape))
+    c, a, sd = hinge_axis(points, [position_noise(x) for x in points])
+    assert np.degrees(np.arccos(min(abs(a @ axis), 1.0))) < 1.0
+    d = c - point
+    assert np.linalg.norm(d - (d @ axis) * axis) < 1e-3 and sd < 1e-3
+    assert abs((c - np.concatenate(points).mean(0)) @ a) < 1e-9
+
+
+def test_a_hinge_enters_the_fit_as_a_line():
+    """A knee axis becomes two fit markers on the shank, at the centre and AXIS_POINT along the
+    axis, both free along the knee's axis in the shank frame (AXIS_SD) and held across it; a ball
+    joint's centre becomes one, held in every direction."""
+    model = build_human(markerset="delaware")
+    static = static_trial(model, frames=5)
+    axis = np.array([0.0, 1.0, 0.0])
+    knee = JointCentre("shank_r", "thigh_r", np.array([0.5, -0.3, 0.5]), 1e-3, 100, 3, 40.0, axis)
+    hip = JointCentre("thigh_r", "pelvis", np.array([0.5, -0.3, 0.9]), 2e-3, 100, 3, 40.0)
+    m, st, names = with_centres(model, static, [knee, hip])
+    assert names == ["functional centre thigh_r-shank_r", "functional axis thigh_r-shank_r", "functional centre pelvis-thigh_r"]
+    shank = model.segment_link[model.segment_names.index("shank_r")]
+    assert list(m.marker_link[-3:]) == [shank, shank, model.segment_link[model.segment_names.index("thigh_r")]]
+    along = int(np.argmax(np.abs(model.dof_axis[shank])))
+    for sd in m.marker_offset_sd[-3:-1]:
+        assert sd[along] == AXIS_SD and np.all(np.delete(sd, along) == MIN_CENTRE_SD)
+    np.testing.assert_array_equal(m.marker_offset_sd[-1], [MIN_CENTRE_SD] * 3)
+    np.testing.assert_allclose(st.xyz[:, -2], np.broadcast_to(knee.position + AXIS_POINT * axis, (5, 3)))
+    assert m.marker_names[:-3] == model.marker_names and st.labels[-3:] == names
+
+
 def test_a_small_swing_is_refused_though_its_statistical_error_is_small():
     """A sagittal swing of +-30 degrees with +-5 degrees out of plane (a running hip), 0.5 mm noise:
     the statistical error is well under MAX_CENTRE_SD, but the swing across is under MIN_SWING_DEG,
@@ -83,18 +138,25 @@ def test_a_small_swing_is_refused_though_its_statistical_error_is_small():
 
 @pytest.mark.parametrize("markerset", ["cmu41", "delaware"])
 def test_functional_centres_of_a_synthetic_subject(markerset):
-    """Hip, trunk and head circles of a known subject (1 mm noise): the hip centres, and the lumbar
-    and neck centres where the parent segment carries a frame, within 3 mm of the model's joints
-    in the static pose."""
+    """Hip, trunk and head circles and knee bends of a known subject (1 mm noise): the hip centres,
+    the lumbar and neck centres and the knee axes where the parent segment carries a frame (the
+    knees: Delaware's thigh clusters), within 3 mm of the model's joints in the static pose (a
+    knee's: the joint's distance from its axis, whose direction is the model's within 2 degrees)."""
     truth = build_human(stature=1.86, mass=80.0, segment_scale=TRUTH_SCALE, markerset=markerset)
     static = static_trial(truth)
     centres = functional_centres(truth, static, functional_trial(truth))
     origin = Dynamics(truth, trials=1, dtype="float64").segment_positions(static.q_true[:1])[0]
     found = {c.segment: c for c in centres}
-    assert {"thigh_r", "thigh_l", "torso"} <= set(found), sorted(found)
+    assert {"thigh_r", "thigh_l", "torso"} | ({"shank_r", "shank_l"} if markerset == "delaware" else set()) <= set(found)
+    R, _ = Dynamics(truth, trials=1, dtype="float64").forward_kinematics(static.q_true[:1])
     for seg, c in found.items():
-        err = np.linalg.norm(c.position - origin[truth.segment_names.index(seg)])
-        assert err < 3e-3, (seg, 1e3 * err)
+        d = origin[truth.segment_names.index(seg)] - c.position
+        if c.axis is not None:
+            link = truth.segment_link[truth.segment_names.index(seg)]
+            true_axis = R[0, link] @ truth.dof_axis[link]
+            assert np.degrees(np.arccos(min(abs(c.axis @ true_axis), 1.0))) < 2.0, seg
+            d = d - (d @ c.axis) * c.axis
+        assert np.linalg.norm(d) < 3e-3, (seg, 1e3 * np.linalg.norm(d))
         assert c.sd < MAX_CENTRE_SD
 
 

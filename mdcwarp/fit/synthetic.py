@@ -230,9 +230,11 @@ def static_trial(model: Model, pose: dict | None = None, shift=(0.5, -0.2, 0.0),
 FUNCTIONAL_CIRCLES = (("hip_flexion_r", 35.0, "hip_abduction_r", 25.0), ("hip_flexion_l", 35.0, "hip_abduction_l", 25.0),
                       ("lumbar_flexion", 30.0, "lumbar_bending", 25.0), ("neck_flexion", 30.0, "neck_bending", 25.0),
                       ("shoulder_flexion_r", 40.0, "shoulder_abduction_r", 30.0),
-                      ("shoulder_flexion_l", 40.0, "shoulder_abduction_l", 30.0))
+                      ("shoulder_flexion_l", 40.0, "shoulder_abduction_l", 30.0),
+                      ("knee_flexion_r", 70.0, None, 0.0), ("knee_flexion_l", 70.0, None, 0.0))
 """A functional trial's moves, one after another: (coordinate, amplitude [deg], coordinate,
-amplitude [deg]) traced as circles (hip circles, trunk and head circles, arm circles)."""
+amplitude [deg]) traced as circles (hip circles, trunk and head circles, arm circles), or, with no
+second coordinate, a swing from 0 to the amplitude and back (knee bends)."""
 
 
 def functional_trial(model: Model, circles=FUNCTIONAL_CIRCLES, seconds: float = 4.0, turns: int = 2,
@@ -252,6 +254,9 @@ def functional_trial(model: Model, circles=FUNCTIONAL_CIRCLES, seconds: float = 
         u = np.clip((t - k * seconds) / seconds, 0.0, 1.0)
         env = np.sin(np.pi * u) ** 2
         phi = 2 * np.pi * turns * u
+        if b is None:
+            c[:, model.coord_names.index(a)] += env * np.deg2rad(amp_a) * 0.5 * (1.0 - np.cos(phi))
+            continue
         c[:, model.coord_names.index(a)] += env * np.deg2rad(amp_a) * np.sin(phi)
         c[:, model.coord_names.index(b)] += env * np.deg2rad(amp_b) * np.cos(phi)
     q = model.q_from_coordinates(c)
