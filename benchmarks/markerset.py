@@ -12,9 +12,12 @@ Cases:
   distance from the true joints is reported [mm] (a hinge's: of the true joint from its axis).
 - ``hamner_offsets``: the bundled Delaware set and the same set stripped of its offsets, both fitted
   to subject02_static.trc; the distribution of the distance between their registered offsets [mm].
+  ``_knee_axes``: the stripped set's fit also holds the knee axes of the running trial.
 - ``hamner_running_<bundled|segments_only>``: the whole running trial, all 40 markers at one level,
   defaults, with the offsets from the static trial alone and re-registered on the motion's first
-  second: RMS error of the controlled markers after 0.5 s [mm].
+  second: RMS error of the controlled markers after 0.5 s [mm]. ``..._knee_axes``: the same with
+  the running trial itself as ``data.functional`` (it gives the knee axes only: its hips swing too
+  little), so the knee axes come from the scored data.
 - ``gait_c3d_segments_only``: BMClab's Gait.c3d through ``bmc_gait`` (labels and segments only),
   ``markers=all``: RMS [mm] and the fitted stature.
 - ``cmu_<trial>_halves``: the CMU trial's first and second halves each as a functional trial
@@ -95,15 +98,19 @@ def synthetic(setname: str, priors: bool, functional: bool = False) -> dict:
             "fit_s": round(time.perf_counter() - t0, 2)}
 
 
-def hamner_offsets() -> dict:
+def hamner_offsets(running_as_functional: bool = False) -> dict:
     from mdcwarp.data import read_markers
-    from mdcwarp.fit import fit_subject
+    from mdcwarp.fit import fit_subject, functional_centres
     from mdcwarp.model import build_human, load_markerset
 
     static = read_markers(str(SHARED / "opensim" / "Hamner" / "subject02_static.trc"))
     ms = load_markerset("delaware")
+    centres = None
+    if running_as_functional:
+        running = read_markers(str(SHARED / "opensim" / "Hamner" / "subject02_running.trc"))
+        centres = functional_centres(build_human(markerset=ms), static, running)
     mb, fb = fit_subject(build_human(markerset=ms), static)
-    mf, ff = fit_subject(build_human(markerset=_strip(ms)), static)
+    mf, ff = fit_subject(build_human(markerset=_strip(ms)), static, centres=centres)
     d = [1e3 * np.linalg.norm(mb.marker_offset[mb.marker_names.index(m)] - mf.marker_offset[mf.marker_names.index(m)])
          for m in fb.registered]
     return {"offset_distance_mm": _dist(d), "stature_bundled_m": round(fb.stature, 3),
@@ -180,7 +187,7 @@ def _rms(res):
         return [round(float(v), 2) for v in 1e3 * np.sqrt(np.nanmean(e ** 2, axis=(1, 2)))]
 
 
-def hamner_running(segments_only: bool, tmp: Path) -> dict:
+def hamner_running(segments_only: bool, tmp: Path, running_as_functional: bool = False) -> dict:
     from mdcwarp.experiment.track import make_solver
     from mdcwarp.fit import register_markers
     from mdcwarp.model import load_markerset
@@ -190,13 +197,14 @@ def hamner_running(segments_only: bool, tmp: Path) -> dict:
     if segments_only:
         path = str(tmp / "delaware_segments_only.yaml")
         Path(path).write_text(_strip(load_markerset("delaware")).to_yaml())
-    cfg, models, data, trials, record = _job(["data=hamner_running", f"model.markerset={path}", "markers=delaware_flat"])
+    functional = [f"data.functional={SHARED / 'opensim' / 'Hamner' / 'subject02_running.trc'}"] if running_as_functional else []
+    cfg, models, data, trials, record = _job(["data=hamner_running", f"model.markerset={path}", "markers=delaware_flat"] + functional)
     first = data[0].select(data[0].labels, frames=slice(0, int(data[0].rate)))
     moved, _, _ = register_markers(models[0], first)
     res = make_solver(cfg, [models[0], moved], data, [trials[0], Trial(trials[0].tasks, model=1)]).run(progress=False)
     static, motion = _rms(res)
     return {"rms_static_registration_mm": static, "rms_motion_registration_mm": motion, "status": res.status,
-            "stature_m": round(record["stature_m"], 3)}
+            "stature_m": round(record["stature_m"], 3), "functional_centres_mm": record["functional_centres"]}
 
 
 def gait_c3d() -> dict:
@@ -218,9 +226,11 @@ def main():
     tmp = Path(tempfile.mkdtemp())
     cases = {f"synthetic_{s}_{'priors' if p else 'segments_only'}{'_functional' if f else ''}": (lambda s=s, p=p, f=f: synthetic(s, p, f))
              for s in ("cmu41", "delaware") for p in (True, False) for f in (False, True)}
-    real = {"hamner_offsets": hamner_offsets,
+    real = {"hamner_offsets": hamner_offsets, "hamner_offsets_knee_axes": lambda: hamner_offsets(True),
             "hamner_running_bundled": lambda: hamner_running(False, tmp),
             "hamner_running_segments_only": lambda: hamner_running(True, tmp),
+            "hamner_running_bundled_knee_axes": lambda: hamner_running(False, tmp, True),
+            "hamner_running_segments_only_knee_axes": lambda: hamner_running(True, tmp, True),
             "gait_c3d_segments_only": gait_c3d,
             "cmu_85_02_halves": lambda: cmu_halves("85_02"), "cmu_135_02_halves": lambda: cmu_halves("135_02"),
             "hamner_running_as_functional": hamner_running_as_functional}
