@@ -5,6 +5,6 @@ up: null           # vertical axis of the file: null = from POINT:Y_SCREEN (z fo
 first_frame: 0
 last_frame: null
 static: null       # static trial for scaling; null = the first 10 frames of the file
-functional: null   # functional trial (hip, trunk, head circles; needs data.static): ball-joint centres for the fit
+functional: null   # functional trial (hip, trunk, head circles, knee bends; needs data.static): joint centres for the fit
 scale: true        # fit stature, segment factors and marker offsets to the static trial (offsets optional in the marker set)
 register: auto     # static: offsets from the static trial only | motion: re-registered on the motion's first second | auto: static when data.static is given

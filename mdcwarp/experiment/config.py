@@ -64,7 +64,7 @@ class DataConf:
     last_frame: Optional[int] = None  # noqa: UP045
     paths: Any = None  # several recordings in one job: files, glob patterns or entries (mdcwarp.experiment.recordings)
     static: Any = None  # static trial for scaling (default: the first frames); with data.paths also several, matched by folder
-    functional: Optional[str] = None  # noqa: UP045  functional trial (hip, trunk, head circles): ball-joint centres for the subject fit
+    functional: Optional[str] = None  # noqa: UP045  functional trial (hip, trunk, head circles, knee bends): joint centres and knee axes for the subject fit
     scale: bool = True  # estimate the subject's scaling and register the markers before tracking
     opensim_model: Optional[str] = None  # noqa: UP045  .osim model for OpenSim's IK in the comparison
     drop_outliers: bool = True  # file data: samples that break their segment's marker distances (swaps, ghosts) become gaps

@@ -132,13 +132,13 @@ def _static_trial(dc: DataConf, motion: MarkerData) -> tuple[MarkerData, str]:
 
 
 def functional_centres_of(dc: DataConf, model: Model, static: MarkerData) -> list:
-    """The ball-joint centres of ``data.functional`` (read with the motion's ``data.up``) in the
-    static trial's coordinates; a trial that moves no joint enough gives none, with a WARNING."""
+    """The joint centres and knee axes of ``data.functional`` (read with the motion's ``data.up``) in
+    the static trial's coordinates; a trial that moves no joint enough gives none, with a WARNING."""
     functional = read_markers(str(dc.functional), **({"up": dc.up} if dc.up else {}))
     centres = functional_centres(model, static, without_outliers(dc, functional, model))
     if not centres:
-        log.warning("functional trial %s: no ball joint moved through enough directions to fit its centre (hip, trunk "
-                    "and head circles are needed): the subject is fitted on the static trial alone", dc.functional)
+        log.warning("functional trial %s: no joint moved far enough to fit its centre (hip, trunk and head circles, knee "
+                    "bends are needed): the subject is fitted on the static trial alone", dc.functional)
     return centres
 
 

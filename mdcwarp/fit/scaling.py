@@ -24,7 +24,8 @@ One static pose leaves some things open without priors: how far below the pelvis
 centres sit, and the turn of a segment about its own axis when its markers surround it. The
 fitted set then places markers a few centimetres from where offsets taken from an atlas would
 (benchmarks/markerset.py); motion registration, or priors, close most of that gap, and the
-ball-joint centres of a functional trial (``centres``, from ``fit.functional``) fix the first.
+joint centres and knee axes of a functional trial (``centres``, from ``fit.functional``) fix the
+first and, where the thigh carries a marker frame, the knee's place along the leg.
 """
 
 from __future__ import annotations
