@@ -10,7 +10,7 @@ registered on): an offset that is already there comes from the two fits' static 
 from the motion.
 
     python benchmarks/opensim_angles.py [--data ../shared/data/opensim/Hamner] [--out /tmp/opensim_angles]
-        [--trial running|static]
+        [--trial running|static] [--set OVERRIDE ...]
 """
 
 import argparse
@@ -31,6 +31,8 @@ def main():
     ap.add_argument("--out", default="/tmp/opensim_angles")
     ap.add_argument("--trial", choices=["running", "static"], default="running",
                     help="the trial both sides track (static: the one the offsets are registered on)")
+    ap.add_argument("--set", nargs="*", default=[], metavar="OVERRIDE",
+                    help="Hydra overrides added to the job, e.g. data.functional=FILE (printed with each row)")
     a = ap.parse_args()
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
@@ -46,7 +48,7 @@ def main():
     register_configs()
     trc = os.path.join(a.data, f"subject02_{a.trial}.trc")
     ov = ["device=cpu", "plots=false", "data=hamner_running", "model.markerset=delaware", "markers=delaware_flat",
-          "solver.cutoff_hz=8", "solver.dt=0.004", "gains.kp=6400", "gains.kv=160", f"data.path={trc}"]
+          "solver.cutoff_hz=8", "solver.dt=0.004", "gains.kp=6400", "gains.kv=160", f"data.path={trc}"] + a.set
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base=None):
         cfg = OmegaConf.to_container(compose("track", overrides=ov), resolve=True)
     models, data, trials = build_job(cfg)
@@ -65,8 +67,8 @@ def main():
         d = mine - theirs
         print(json.dumps({"bench": "opensim_angles", "trial": a.trial, "coordinate": n, "rms_diff_deg": float(np.sqrt(np.mean(d ** 2))),
                           "mean_mdcwarp_deg": float(mine.mean()), "mean_opensim_deg": float(theirs.mean()),
-                          "frames": int(sel.sum())}))
-    print(json.dumps({"bench": "opensim_angles", "trial": a.trial, "opensim_marker_rms_mm": ik["rms_mm"]}))
+                          "frames": int(sel.sum()), "overrides": a.set}))
+    print(json.dumps({"bench": "opensim_angles", "trial": a.trial, "opensim_marker_rms_mm": ik["rms_mm"], "overrides": a.set}))
 
 
 if __name__ == "__main__":
