@@ -25,8 +25,8 @@ log = logging.getLogger("mdcwarp")
 
 def run_markerset(cfg, outdir: str) -> str:
     """Fit ``cfg.model.markerset`` to the static trial ``cfg.data.static`` (else ``cfg.data.path``),
-    with the ball-joint centres of ``cfg.data.functional`` where given, write the fitted set and
-    return its path."""
+    with the joint centres and knee axes of ``cfg.data.functional`` where given, write the fitted
+    set and return its path."""
     cfg = cfg if isinstance(cfg, MarkersetConf) else OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(MarkersetConf), cfg))
     dc, mc = cfg.data, cfg.model
     path = dc.static or dc.path

@@ -312,7 +312,7 @@ def _subject_attrs(subject: dict) -> dict:
     return {"subject_offsets_fitted_on": subject["offsets_fitted_on"], "subject_registration": subject["registration"],
             "subject_stature_m": subject["stature_m"], "subject_static_rms_mm": subject["static_rms_mm"],
             "subject_segment_scale": json.dumps(subject["segment_scale"]),
-            "subject_functional_centres_mm": json.dumps(subject.get("functional_centres", {}))}
+            "subject_functional_centres_mm": json.dumps(subject["functional_centres"])}
 
 
 def _solver_for(cfg: TrackConf, b: Batch, k: int, nbatches: int):
