@@ -2,8 +2,14 @@ import os
 import sys
 from pathlib import Path
 
-import numpy as np
-import pytest
+# The suite runs one xdist worker per core, and each worker's BLAS would start a thread per core of
+# its own that spins against the other worker's (the subject fits ran 2.5x slower so): one BLAS
+# thread per process, set here in the parent before the workers (and the jobs they start) import numpy.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
 

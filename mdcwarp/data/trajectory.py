@@ -11,8 +11,6 @@ import warnings
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.signal import butter, filtfilt
 
 from .markerdata import MarkerData
 
@@ -61,6 +59,8 @@ def residual_cutoff(data: MarkerData, labels: list[str] | None = None, order: in
     blocks = [x] if F <= 4 * BLOCK else [x[s:s + BLOCK] for s in np.linspace(0, F - BLOCK, 4).astype(int)]
     grid = np.arange(lowest_hz, top + 1e-9, step_hz)
     res = np.empty(len(grid))
+    from scipy.signal import butter, filtfilt  # noqa: PLC0415 (scipy is slow to import; a job that stops at a bad setting never needs it)
+
     for i, fc in enumerate(grid):
         b, a = butter(order, fc / (data.rate / 2))
         sq = [np.sum((blk - filtfilt(b, a, blk, axis=0, method="gust")) ** 2) for blk in blocks]
@@ -129,6 +129,9 @@ def spline_goals(data: MarkerData, labels: list[str], cutoff_hz: float | None = 
     valid = np.zeros((F, M), dtype=bool)
     lookup = {m: i for i, m in enumerate(data.labels)}
     gap_frames = int(round(max_gap * data.rate))
+    from scipy.interpolate import CubicSpline  # noqa: PLC0415 (as above)
+    from scipy.signal import butter, filtfilt  # noqa: PLC0415
+
     if cutoff_hz is not None:
         if cutoff_hz <= 0 or cutoff_hz >= data.rate / 2:
             raise ValueError(f"cutoff_hz={cutoff_hz} must lie in (0, {data.rate / 2}) Hz (below Nyquist of the {data.rate} Hz data)")
