@@ -4,7 +4,8 @@ Reconstructs the trial as the README does (scaled and registered model, 40 Delaw
 one level), writes the angles in OpenSim's conventions (``mdcwarp.model.opensim_coordinates``),
 runs OpenSim 4.6's IK (the optional ``opensim`` package) on the registered OpenSim model of the
 same subject, and prints one JSON line per coordinate: the RMS difference [deg] over the frames
-after 0.5 s, and the two means (an offset between the models' segment frames shows there).
+after 0.5 s, that difference less its mean, and the two means (an offset between the models' segment
+frames shows there).
 ``--trial static`` tracks the static trial instead (both sides on the frames the offsets were
 registered on): an offset that is already there comes from the two fits' static postures, not
 from the motion.
@@ -58,7 +59,9 @@ def main():
     cols, vals = read_sto(ik["mot"])
     t_os = vals[:, 0] - vals[0, 0]
     sel = res.time >= 0.5
-    idx = np.clip(np.searchsorted(t_os, res.time[sel] - 1e-9), 0, len(t_os) - 1)
+    # OpenSim's frame nearest each recorded time: the TRC's time column is rounded to the
+    # millisecond (0.017, 0.033, 0.05, ...), so a frame's time can lie either side of ours
+    idx = np.abs(t_os[None, :] - res.time[sel][:, None]).argmin(axis=1)
     for k, n in enumerate(names):
         if n not in cols or n in ("pelvis_tx", "pelvis_ty", "pelvis_tz"):  # other pelvis origins
             continue
@@ -66,6 +69,7 @@ def main():
         mine = np.degrees(ours[sel, k])
         d = mine - theirs
         print(json.dumps({"bench": "opensim_angles", "trial": a.trial, "coordinate": n, "rms_diff_deg": float(np.sqrt(np.mean(d ** 2))),
+                          "rms_diff_less_mean_deg": float(np.std(d)),
                           "mean_mdcwarp_deg": float(mine.mean()), "mean_opensim_deg": float(theirs.mean()),
                           "frames": int(sel.sum()), "overrides": a.set}))
     print(json.dumps({"bench": "opensim_angles", "trial": a.trial, "opensim_marker_rms_mm": ik["rms_mm"], "overrides": a.set}))
