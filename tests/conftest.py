@@ -3,8 +3,9 @@ import sys
 from pathlib import Path
 
 # The suite runs one xdist worker per core, and each worker's BLAS would start a thread per core of
-# its own that spins against the other worker's (the subject fits ran 2.5x slower so): one BLAS
-# thread per process, set here in the parent before the workers (and the jobs they start) import numpy.
+# its own that spins against the other worker's, slowing the numpy-heavy subject fits several-fold:
+# one BLAS thread per process, set here in the parent before the workers (and the jobs they start)
+# import numpy.
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
