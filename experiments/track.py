@@ -13,7 +13,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from mdcwarp.experiment.cli import CommandLine, job_number, job_threads
+from mdcwarp.experiment.cli import CommandLine, blas_threads, job_number, job_threads
 from mdcwarp.experiment.config import register_configs
 
 register_configs()
@@ -26,10 +26,12 @@ def main(cfg: DictConfig):
         from mdcwarp.experiment import run_track
 
         hc = HydraConfig.get()
-        if cfg.solver.threads is None:  # parallel jobs of a multirun share the cores
-            cfg.solver.threads = job_threads()
-        summary = run_track(OmegaConf.to_container(cfg, resolve=True), hc.runtime.output_dir, OmegaConf.to_yaml(cfg),
-                            overrides=list(hc.overrides.task))
+        share = job_threads()  # parallel jobs of a multirun share the cores (None: a single run)
+        if cfg.solver.threads is None:
+            cfg.solver.threads = share
+        with blas_threads(share):
+            summary = run_track(OmegaConf.to_container(cfg, resolve=True), hc.runtime.output_dir, OmegaConf.to_yaml(cfg),
+                                overrides=list(hc.overrides.task))
     best = summary.get("best")
     return None if best is None else best["rms_controlled_mm"]
 

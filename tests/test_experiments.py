@@ -94,6 +94,28 @@ def test_solver_settings_are_checked_under_the_names_the_job_uses(key, value, me
     check_solver_settings(SolverConf(name="ik", **{key: value}))
 
 
+def test_blas_threads_hold_a_job_to_its_share():
+    """``blas_threads(n)``, which a multirun job runs in with its share of the cores, holds numpy's
+    and scipy's BLAS to n threads inside and gives back the count they had after; None changes
+    nothing."""
+    import scipy.linalg  # noqa: F401 (scipy's BLAS loaded beside numpy's)
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from mdcwarp.experiment.cli import blas_threads
+
+    def counts():
+        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+    with threadpool_limits(limits=2, user_api="blas"):  # numpy's and scipy's at 2 (a single-threaded build stays at 1)
+        outer = counts()
+        assert max(outer) == 2
+        with blas_threads(1):
+            assert all(c == 1 for c in counts())
+        assert counts() == outer
+        with blas_threads(None):
+            assert counts() == outer
+
+
 @pytest.mark.parametrize("launcher", ["local", "local_submitit"])
 def test_two_job_multirun_and_gather(tmp_path, launcher):
     out = tmp_path / "mr"

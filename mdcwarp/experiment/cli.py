@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import logging
 import sys
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 
-__all__ = ["USAGE_ERROR", "CommandLine", "one_line", "job_number", "job_threads", "threads_share"]
+__all__ = ["USAGE_ERROR", "CommandLine", "one_line", "job_number", "job_threads", "threads_share", "blas_threads"]
 
 USAGE_ERROR = 2
 """Exit status of a run stopped by a user error (as argparse and most Unix tools use)."""
@@ -173,3 +173,16 @@ def threads_share(cores: int, launcher: dict) -> int | None:
         at_once = n if n > 0 else max(1, cores + 1 + n)  # joblib: -1 = every core, -2 = all but one, ...
         return max(1, cores // at_once)
     return None
+
+
+def blas_threads(limit: int | None):
+    """A context in which numpy's BLAS runs on at most ``limit`` threads (None: as it is). A
+    multirun's parallel jobs each get their share of the cores for Warp's threads; their BLAS
+    (the subject fit's least squares) would still start a thread per core in every job, and those
+    threads spin against each other's (joblib's launcher limits it itself, submitit's does not)."""
+    if limit is None:
+        return nullcontext()
+    import scipy.linalg  # noqa: F401, PLC0415 (scipy's own BLAS, loaded now so that the limit covers it)
+    from threadpoolctl import threadpool_limits  # noqa: PLC0415 (multiruns only)
+
+    return threadpool_limits(limits=max(1, int(limit)), user_api="blas")
