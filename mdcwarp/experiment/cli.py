@@ -176,7 +176,7 @@ def threads_share(cores: int, launcher: dict) -> int | None:
 
 
 def blas_threads(limit: int | None):
-    """A context in which numpy's BLAS runs on at most ``limit`` threads (None: as it is). A
+    """A context in which numpy's and scipy's BLAS run on at most ``limit`` threads (None: as they are). A
     multirun's parallel jobs each get their share of the cores for Warp's threads; their BLAS
     (the subject fit's least squares) would still start a thread per core in every job, and those
     threads spin against each other's (joblib's launcher limits it itself, submitit's does not)."""
