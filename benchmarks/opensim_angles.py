@@ -73,6 +73,55 @@ def main():
                           "mean_mdcwarp_deg": float(mine.mean()), "mean_opensim_deg": float(theirs.mean()),
                           "frames": int(sel.sum()), "overrides": a.set}))
     print(json.dumps({"bench": "opensim_angles", "trial": a.trial, "opensim_marker_rms_mm": ik["rms_mm"], "overrides": a.set}))
+    if a.trial == "static":  # how each side stands: an ankle angle is the foot's pitch plus the shank's tilt
+        from mdcwarp.dynamics import Dynamics
+
+        m = models[0]
+        q = res.q[0][sel].astype(np.float64)
+        R, _ = Dynamics(m, trials=len(q), dtype="float64").forward_kinematics(q)
+        p = Dynamics(m, trials=len(q), dtype="float64").segment_positions(q)
+        for side in ("r", "l"):
+            foot, shank = m.segment_names.index(f"foot_{side}"), m.segment_names.index(f"shank_{side}")
+            ours = _pitch_and_tilt(R[:, m.segment_link[foot], :, 0], p[:, shank] - p[:, foot], up=2)
+            theirs = _opensim_pitch_and_tilt(os.path.join(a.data, "subject02_registered.osim"), cols, vals[idx[::10]], side)
+            print(json.dumps({"bench": "opensim_angles", "trial": a.trial, "side": side,
+                              "foot_pitch_deg": {"mdcwarp": ours[0], "opensim": theirs[0]},
+                              "shank_forward_tilt_deg": {"mdcwarp": ours[1], "opensim": theirs[1]}, "overrides": a.set}))
+
+
+def _pitch_and_tilt(foot_axis: np.ndarray, shank: np.ndarray, up: int) -> tuple[float, float]:
+    """Median foot pitch [deg] (its long axis above the horizontal: toes up) and the shank's forward
+    tilt [deg] (ankle-to-knee vector toward the toes) over frames of (F, 3) foot axes and shank vectors."""
+    vert = np.eye(3)[up]
+    ahead = foot_axis - np.einsum("fi,i->f", foot_axis, vert)[:, None] * vert
+    ahead /= np.linalg.norm(ahead, axis=1, keepdims=True)
+    pitch = np.arctan2(foot_axis @ vert, np.einsum("fi,fi->f", foot_axis, ahead))
+    tilt = np.arctan2(np.einsum("fi,fi->f", shank, ahead), shank @ vert)
+    return float(np.degrees(np.median(pitch))), float(np.degrees(np.median(tilt)))
+
+
+def _opensim_pitch_and_tilt(osim_path: str, cols: list, rows: np.ndarray, side: str) -> tuple[float, float]:
+    """The same for OpenSim's model in its IK postures ``rows`` (columns ``cols``, degrees)."""
+    import opensim  # noqa: PLC0415 (optional)
+
+    model = opensim.Model(osim_path)
+    state = model.initSystem()
+    coords = model.getCoordinateSet()
+    calcn = model.getBodySet().get(f"calcn_{side}")
+    knee, ankle = model.getJointSet().get(f"knee_{side}"), model.getJointSet().get(f"ankle_{side}")
+    axes, shanks = [], []
+    for row in rows:
+        for i in range(coords.getSize()):
+            c = coords.get(i)
+            if c.getName() in cols:
+                v = row[cols.index(c.getName())]
+                c.setValue(state, np.radians(v) if c.getMotionType() == 1 else v, False)  # 1: rotational
+        model.realizePosition(state)
+        rot = calcn.getTransformInGround(state).R().asMat33()
+        axes.append([rot.get(i, 0) for i in range(3)])
+        shanks.append(knee.getChildFrame().getPositionInGround(state).to_numpy()
+                      - ankle.getParentFrame().getPositionInGround(state).to_numpy())
+    return _pitch_and_tilt(np.array(axes), np.array(shanks), up=1)
 
 
 if __name__ == "__main__":

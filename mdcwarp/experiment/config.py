@@ -68,6 +68,7 @@ class DataConf:
     scale: bool = True  # estimate the subject's scaling and register the markers before tracking
     opensim_model: Optional[str] = None  # noqa: UP045  .osim model for OpenSim's IK in the comparison
     drop_outliers: bool = True  # file data: samples that break their segment's marker distances (swaps, ghosts) become gaps
+    feet_flat: bool = True  # the static frames stand with the feet flat: the feet are levelled there (ankle angle 0 = foot flat under a vertical shank)
     register: str = "auto"  # offsets from: static (the static trial only) | motion (then re-registered on the motion's first second) | auto (static when data.static is given)
 
 

@@ -159,14 +159,14 @@ def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass
         if dc.functional and not dc.static:
             raise ValueError("data.functional needs data.static: the joint centres are placed in the static trial's frame")
         centres = functional_centres_of(dc, model, static) if dc.functional else None
-        model, fit = fit_subject(model, static, mass=mass, fitted_on=where, centres=centres)
+        model, fit = fit_subject(model, static, mass=mass, fitted_on=where, centres=centres, feet_flat=dc.feet_flat)
         record = {"stature_m": fit.stature, "segment_scale": fit.segment_scale, "static_rms_mm": 1e3 * fit.rms_after,
                   "warnings": fit.warnings, "functional_centres": {k: 1e3 * v for k, v in fit.centres.items()}}
     else:
         if model.unplaced_markers:
             raise ValueError(f"marker(s) {model.unplaced_markers} have no offset in the marker set: keep data.scale=true "
                              "to fit them from the static trial")
-        model, before, after = register_markers(model, static)
+        model, before, after = register_markers(model, static, feet_flat=dc.feet_flat)
         log.info("markers registered on %s without scaling: fit RMS %.1f mm -> %.1f mm", where, 1e3 * before, 1e3 * after)
         record = {"stature_m": model.stature, "segment_scale": dict(model.segment_scale), "static_rms_mm": 1e3 * after,
                   "warnings": [], "functional_centres": {}}

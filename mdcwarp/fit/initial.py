@@ -8,13 +8,15 @@ control, not inverse kinematics.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ..dynamics.batch import Dynamics
 from ..model.joints import quat_axis_angle
 from ..model.skeleton import BALL, FIT_RANGE
 
-__all__ = ["least_squares_posture", "rigid_yaw_start", "start_postures", "CONTROLLED_WEIGHT"]
+__all__ = ["least_squares_posture", "levelled_feet", "rigid_yaw_start", "start_postures", "CONTROLLED_WEIGHT"]
 
 CONTROLLED_WEIGHT = 100.0
 """Weight of a controlled marker against an uncontrolled one in the default ('lsq') start fit."""
@@ -166,6 +168,39 @@ def rigid_yaw_start(dyn: Dynamics, targets: np.ndarray, weights: np.ndarray) -> 
         q[t, :3] = wb - Rz @ wa
         q[t, 3:7] = quat_axis_angle((0.0, 0.0, 1.0), yaw)
     return q
+
+
+def levelled_feet(model, q: np.ndarray) -> tuple[np.ndarray, dict]:
+    """Postures q (F, nq) with each foot turned about its ankle's dorsiflexion axis until the
+    foot's long axis (x) is horizontal, and the turn per side (F,) [rad].
+
+    A static trial stands with the feet flat on the floor; the foot's markers sit at heights
+    above the sole that no marker set knows, so the fit alone leaves the foot's pitch, and with
+    it the zero of the ankle angle, wherever the priors put it. Levelling it (Plug-in Gait's
+    'foot flat') makes ankle dorsiflexion 0 mean the foot flat under a vertical shank, as in
+    OpenSim's gait models. The foot is a leaf, so nothing else moves; turning a hinge adds to
+    its coordinate, in closed form: the foot axis v turned by d about the world axis a has height
+    (v_z - C) cos d + (a x v)_z sin d + C with C = a_z (a . v)."""
+    q = np.array(q, dtype=np.float64)
+    placed = replace(model, marker_offset=np.nan_to_num(model.marker_offset))  # markers the fit has yet to place
+    R, _ = Dynamics(placed, trials=len(q), dtype="float64", device="cpu").forward_kinematics(q)
+    turns = {}
+    for side in ("r", "l"):
+        name = f"ankle_dorsiflexion_{side}"
+        if name not in model.dof_names or f"foot_{side}" not in model.segment_names:
+            continue
+        d = model.dof_names.index(name)
+        a = R[:, d] @ model.dof_axis[d]  # (F, 3) the dorsiflexion axis in the world
+        v = R[:, model.segment_link[model.segment_names.index(f"foot_{side}")], :, 0]  # the foot's long axis
+        c = a[:, 2] * np.einsum("fi,fi->f", a, v)
+        A, B = v[:, 2] - c, np.cross(a, v)[:, 2]
+        phi = np.arctan2(B, A)
+        half = np.arccos(np.clip(-c / np.maximum(np.hypot(A, B), 1e-12), -1.0, 1.0))
+        turn = np.angle(np.exp(1j * np.stack([phi + half, phi - half])))  # both roots, wrapped to (-pi, pi]
+        turn = turn[np.argmin(np.abs(turn), axis=0), np.arange(len(q))]
+        q[:, model.dof_qadr[d]] += turn
+        turns[side] = turn
+    return q, turns
 
 
 def start_postures(models, trials, first_goals: np.ndarray, first_valid: np.ndarray, init: str, device: str,

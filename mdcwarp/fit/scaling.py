@@ -42,7 +42,7 @@ from ..model.human import MarkerSet, Model, build_human
 from ..model.segments import segment_factor
 from ..model.skeleton import BALL, FIT_RANGE
 from .functional import marker_segments, with_centres
-from .initial import least_squares_posture, rigid_yaw_start
+from .initial import least_squares_posture, levelled_feet, rigid_yaw_start
 
 __all__ = ["SubjectFit", "fit_subject", "register_markers", "scaled_copy", "fitted_markerset", "plausibility",
            "prior_bound"]
@@ -88,6 +88,8 @@ FACTOR_BOUNDS = (0.6, 1.6)
 LOSS = "soft_l1"
 """Robust loss of the fit: a marker whose prior is wrong (a cluster placed by guess) or that sits
 off its segment's surface costs linearly, not quadratically, beyond one standard deviation."""
+FEET_FLAT_WARN = 20.0
+"""[deg] a foot levelled by more than this on a static trial is reported (it may not have stood flat)."""
 STATURE_BOUNDS = (1.0, 2.4)
 """[m] bounds of the fitted stature."""
 
@@ -142,8 +144,11 @@ def scaled_copy(model: Model, stature_factor: float = 1.0, segment_scale: dict |
                    marker_offset_sd=model.marker_offset_sd.copy())
 
 
-def register_markers(model: Model, static: MarkerData, markers=None, q0: np.ndarray | None = None) -> tuple[Model, float, float]:
+def register_markers(model: Model, static: MarkerData, markers=None, q0: np.ndarray | None = None,
+                     feet_flat: bool = False) -> tuple[Model, float, float]:
     """Fit the model to the static frames and move each marker's offset to the data.
+    ``feet_flat``: the frames stand with the feet flat on a level floor; each foot is levelled
+    there (``levelled_feet``) before its markers are placed, which sets the ankle angle's zero.
     Each marker weighs in the posture fit by (PRIOR_SD / its largest offset_sd)^2, so markers
     placed by guess count less than landmarks; markers without an offset (NaN) are left out of it and
     placed by it. ``q0``
@@ -168,6 +173,13 @@ def register_markers(model: Model, static: MarkerData, markers=None, q0: np.ndar
         q, rms_before = least_squares_posture(dyn, tgt, wp, rigid_yaw_start(dyn, tgt, wp), prior=1e-4)
     else:
         q, rms_before = least_squares_posture(dyn, tgt, wp, np.tile(q0, (len(frames), 1)), prior=1e-4, limits=False)
+    if feet_flat:
+        q, turns = levelled_feet(model, q)
+        tilt = {s: float(np.degrees(np.median(t))) for s, t in turns.items()}
+        log.info("feet levelled on %s: ankle dorsiflexion changed by %s deg", static.source, {s: round(v, 1) for s, v in tilt.items()})
+        if any(abs(v) > FEET_FLAT_WARN for v in tilt.values()):
+            log.warning("the feet of %s are %s deg from level: if the subject did not stand with the feet flat, set "
+                        "data.feet_flat=false", static.source, {s: round(v, 1) for s, v in tilt.items()})
     R, p = dyn.forward_kinematics(q)
     offs = model.marker_offset.copy()
     for i in idx_model:
@@ -345,7 +357,7 @@ def _factor(model: Model, si: int) -> float:
 
 
 def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, fitted_on: str = "",
-                centres: list | None = None) -> tuple[Model, SubjectFit]:
+                centres: list | None = None, feet_flat: bool = True) -> tuple[Model, SubjectFit]:
     """The subject scaled and its markers placed from a static trial (see the module docstring).
 
     Args:
@@ -355,6 +367,8 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
         fitted_on: description of ``static`` for the report.
         centres: joint centres in ``static``'s coordinates (``fit.functional.functional_centres``):
             each child segment's origin is held on its centre, within the centre's spread.
+        feet_flat: the static frames stand with the feet flat on a level floor: the feet are levelled
+            there, so ankle dorsiflexion 0 means the foot flat under a vertical shank (see ``levelled_feet``).
 
     Returns:
         (fitted model with registered offsets, :class:`SubjectFit`). Markers the static frames lack
@@ -402,7 +416,9 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
             offs[i] = R[0, s].T @ (X[i] - p[0, s])
     fitted = replace(fitted, marker_names=list(generic.marker_names), marker_link=generic.marker_link.copy(), marker_offset=offs,
                      marker_offset_sd=generic.marker_offset_sd.copy())
-    registered, before, after = register_markers(fitted, static, names, q0=q_static)
+    registered, before, after = register_markers(fitted, static, names, q0=q_static, feet_flat=feet_flat)
+    if feet_flat:
+        q_static = levelled_feet(registered, q_static[None])[0][0]
     unplaced = registered.unplaced_markers
     if unplaced:
         msg = f"marker(s) {unplaced} have no offset in the marker set and no sample in the static trial: dropped"

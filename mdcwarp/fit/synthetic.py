@@ -207,9 +207,10 @@ def range_of_motion(
 
 
 STATIC_POSE = {"shoulder_abduction_r": 80.0, "shoulder_abduction_l": 75.0, "clavicle_elevation_r": 10.0,
-               "clavicle_elevation_l": 9.0, "elbow_flexion_r": 20.0, "knee_flexion_l": 5.0, "pelvis_yaw": 30.0}
-"""[deg] a static trial's pose as labs take it: standing, arms raised toward a T (the girdle raised
-with them), turned in the room."""
+               "clavicle_elevation_l": 9.0, "elbow_flexion_r": 20.0, "knee_flexion_l": 5.0, "ankle_dorsiflexion_l": 5.0, "pelvis_yaw": 30.0}
+"""[deg] a static trial's pose as labs take it: standing with both feet flat on the floor (the left
+knee's bend taken up at the ankle), arms raised toward a T (the girdle raised with them), turned in
+the room."""
 
 
 def static_trial(model: Model, pose: dict | None = None, shift=(0.5, -0.2, 0.0), frames: int = 30, rate: float = 60.0,
