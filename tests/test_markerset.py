@@ -187,6 +187,8 @@ def test_motion_registration_is_opt_in_and_recorded(tmp_path):
         assert record["registration"] == expect
         assert ("re-registered on the motion" in record["offsets_fitted_on"]) == (expect == "motion")
         assert "static.trc" in record["offsets_fitted_on"]
+        assert set(record["feet_levelled_deg"]) == {"r", "l"}  # the truth stands flat: little to level
+        assert all(abs(v) < 5.0 for v in record["feet_levelled_deg"].values()), record["feet_levelled_deg"]
 
 
 def test_markers_placed_by_guess_do_not_turn_their_segments():
@@ -263,8 +265,9 @@ def test_static_fit_levels_the_feet():
     whose heel markers sit 25 mm higher on the shoe than the marker set's priors put them: the fit
     alone turns each foot toes-down to meet the priors (measured 5.7 / 5.9 degrees of false plantar
     flexion); levelled (``feet_flat``, the default) the static ankle angles come within 1 degree of
-    the truth (measured 0.66 / 0.64: the fitted shanks' tilt), every other coordinate and the static marker RMS unchanged, and each levelled foot's long
-    axis lies horizontal (``levelled_feet``)."""
+    the truth (measured 0.66 / 0.64: the fitted shanks' tilt), every other coordinate and the
+    static marker RMS unchanged, the turns reported (``SubjectFit.feet_levelled``), and each
+    levelled foot's long axis lies horizontal (``levelled_feet``)."""
     from mdcwarp.dynamics import Dynamics
     from mdcwarp.fit.initial import levelled_feet
 
@@ -285,6 +288,8 @@ def test_static_fit_levels_the_feet():
     np.testing.assert_allclose(m1.coordinates(f1.static_posture[None])[0, others],
                                m0.coordinates(f0.static_posture[None])[0, others], atol=1e-9)
     assert abs(f1.rms_after - f0.rms_after) < 1e-4, (f1.rms_after, f0.rms_after)
+    np.testing.assert_allclose([f1.feet_levelled[s] for s in "rl"], ankle[True] - ankle[False], atol=1e-9)  # reported
+    assert f0.feet_levelled == {}
     q, turns = levelled_feet(m0, f0.static_posture[None])
     R, _ = Dynamics(m0, trials=1, dtype="float64").forward_kinematics(q)
     for s in "rl":

@@ -58,6 +58,7 @@ SUMMARY_UNITS = {
     "info.wall_time, info.compile_time": "s", "info.dt": "s", "info.seconds_per_trial_step": "s",
     "subject.stature_m": "m", "subject.static_rms_mm": "mm", "subject.segment_scale": "1 (length factors)",
     "subject.functional_centres": "mm (standard error of each joint centre from data.functional)",
+    "subject.feet_levelled_deg": "deg (how far each static ankle was turned to level its foot: data.feet_flat)",
     "stages_s": "s of the job's wall time: setup (data, subject fit, goal splines, start postures), compile (kernels "
                 "built or loaded), simulation, write (results.h5), figures",
 }

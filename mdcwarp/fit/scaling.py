@@ -121,6 +121,7 @@ class SubjectFit:
     warnings: list = field(default_factory=list)  # plausibility messages
     static_posture: np.ndarray | None = None  # (nq,) the fitted static posture (on the fitted model)
     centres: dict = field(default_factory=dict)  # "parent-child" joint -> [m] standard error of its functional centre held in the fit
+    feet_levelled: dict = field(default_factory=dict)  # side -> [rad] the static ankle's turn that levelled the foot
 
 
 def scaled_copy(model: Model, stature_factor: float = 1.0, segment_scale: dict | None = None,
@@ -417,8 +418,8 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
     fitted = replace(fitted, marker_names=list(generic.marker_names), marker_link=generic.marker_link.copy(), marker_offset=offs,
                      marker_offset_sd=generic.marker_offset_sd.copy())
     registered, before, after = register_markers(fitted, static, names, q0=q_static, feet_flat=feet_flat)
-    if feet_flat:
-        q_static = levelled_feet(registered, q_static[None])[0][0]
+    q_levelled, turns = levelled_feet(registered, q_static[None]) if feet_flat else (q_static[None], {})
+    q_static = q_levelled[0]
     unplaced = registered.unplaced_markers
     if unplaced:
         msg = f"marker(s) {unplaced} have no offset in the marker set and no sample in the static trial: dropped"
@@ -439,7 +440,8 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
     report = SubjectFit(stature=registered.stature, segment_scale=seg, fitted_on=fitted_on or static.source,
                         rms_before=before if prob.prior[prob.used].any() else float("nan"), rms_after=after,
                         registered=names, prior_distance=prior_distance, prior_limit=prior_limit,
-                        static_posture=q_static, centres={f"{c.parent}-{c.segment}": c.sd for c in centres or []})
+                        static_posture=q_static, centres={f"{c.parent}-{c.segment}": c.sd for c in centres or []},
+                        feet_levelled={side: float(t[0]) for side, t in turns.items()})
     report.warnings = plausibility(report)
     for w in report.warnings:
         log.warning("implausible subject fit: %s", w)
