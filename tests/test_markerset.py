@@ -295,3 +295,17 @@ def test_static_fit_levels_the_feet():
     for s in "rl":
         assert abs(R[0, m0.segment_link[m0.segment_names.index(f"foot_{s}")], 2, 0]) < 1e-12
         assert np.degrees(abs(turns[s][0])) > 3.0
+
+
+def test_a_static_trial_on_tiptoe_is_reported(caplog):
+    """A static trial that does not stand flat (on tiptoe: ankles 30 degrees plantar flexed) is
+    levelled all the same, and a WARNING names data.feet_flat=false."""
+    from mdcwarp.fit.synthetic import STATIC_POSE
+
+    truth = build_human(stature=1.86, mass=80.0, markerset="cmu41")
+    tiptoe = {**STATIC_POSE, "ankle_dorsiflexion_r": -30.0, "ankle_dorsiflexion_l": -25.0}
+    static = static_trial(truth, pose=tiptoe, noise_mm=0.5, frames=10)
+    with caplog.at_level("WARNING", logger="mdcwarp"):
+        _, fit = fit_subject(build_human(markerset="cmu41"), static, mass=80.0)
+    assert any("data.feet_flat=false" in r.getMessage() for r in caplog.records), [r.getMessage() for r in caplog.records]
+    assert all(np.degrees(v) > 20.0 for v in fit.feet_levelled.values()), fit.feet_levelled
