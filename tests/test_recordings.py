@@ -35,11 +35,13 @@ def test_patterns_statics_and_entries(tmp_path):
     cfg = job_config({"data": {"kind": "c3d", "static": str(tmp_path / "s02" / "static.trc"), "paths": [
         str(tmp_path / "s01" / "walk.trc"),
         {"path": str(tmp_path / "s01" / "run.trc"), "markerset": "delaware", "markers": "delaware_flat", "up": "z",
-         "static": str(tmp_path / "s01" / "s01_static.trc"), "functional": str(tmp_path / "s01" / "circles.trc")}]}})
+         "static": str(tmp_path / "s01" / "s01_static.trc"), "functional": str(tmp_path / "s01" / "circles.trc"),
+         "feet_flat": False}]}})
     a, b = recordings_from_config(cfg)
     assert a.data.static.endswith("s02/static.trc") and a.levels == [["RSHO", "LWRA"], ["LELB", "RWRA"]]
     assert b.markerset == "delaware" and b.data.up == "z" and b.data.static.endswith("s01_static.trc")
     assert a.data.functional is None and b.data.functional.endswith("s01/circles.trc")
+    assert a.data.feet_flat is True and b.data.feet_flat is False
     assert b.levels == hierarchy_levels("delaware_flat") and len(b.levels) == 1 and "R.Acromium" in b.levels[0]
 
 
