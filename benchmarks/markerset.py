@@ -200,7 +200,7 @@ def hamner_running(segments_only: bool, tmp: Path, running_as_functional: bool =
     functional = [f"data.functional={SHARED / 'opensim' / 'Hamner' / 'subject02_running.trc'}"] if running_as_functional else []
     cfg, models, data, trials, record = _job(["data=hamner_running", f"model.markerset={path}", "markers=delaware_flat"] + functional)
     first = data[0].select(data[0].labels, frames=slice(0, int(data[0].rate)))
-    moved, _, _ = register_markers(models[0], first)
+    moved, _, _, _ = register_markers(models[0], first)
     res = make_solver(cfg, [models[0], moved], data, [trials[0], Trial(trials[0].tasks, model=1)]).run(progress=False)
     static, motion = _rms(res)
     return {"rms_static_registration_mm": static, "rms_motion_registration_mm": motion, "status": res.status,

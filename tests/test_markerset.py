@@ -145,7 +145,7 @@ def test_hamner_from_labels_and_segments_alone(shared_data, tmp_path):
         cfg, model, data, trials, record = _hamner_models(path, "static")
         assert record["registration"] == "static" and "subject02_static.trc" in record["offsets_fitted_on"]
         first = data[0].select(data[0].labels, frames=slice(0, int(data[0].rate)))
-        moved, _, _ = register_markers(model, first)
+        moved, _, _, _ = register_markers(model, first)
         res = make_solver(cfg, [model, moved], data, [trials[0], Trial(trials[0].tasks, model=1)]).run(progress=False)
         assert res.status == ["ok", "ok"]
         with warnings.catch_warnings():
@@ -189,6 +189,10 @@ def test_motion_registration_is_opt_in_and_recorded(tmp_path):
         assert "static.trc" in record["offsets_fitted_on"]
         assert set(record["feet_levelled_deg"]) == {"r", "l"}  # the truth stands flat: little to level
         assert all(abs(v) < 5.0 for v in record["feet_levelled_deg"].values()), record["feet_levelled_deg"]
+    # registered without scaling (the set's offsets at their scale): levelled and recorded the same way
+    dc = DataConf(kind="trc", path="motion.trc", static=str(tmp_path / "static.trc"), scale=False)
+    _, record = fit_subject_from_config(dc, build_human(stature=1.86, mass=80.0, markerset="cmu41"), static, 80.0)
+    assert record["scaled"] is False and set(record["feet_levelled_deg"]) == {"r", "l"}
 
 
 def test_markers_placed_by_guess_do_not_turn_their_segments():
@@ -211,7 +215,7 @@ def test_markers_placed_by_guess_do_not_turn_their_segments():
                                             ms.offset_sd))
     static = static_trial(truth, noise_mm=0.5, frames=4)
     # from the true posture, as the subject fit registers from its own (fitted) one
-    registered, _, after = register_markers(build_human(markerset=ms), static, q0=static.q_true[0])
+    registered, _, after, _ = register_markers(build_human(markerset=ms), static, q0=static.q_true[0])
     err = np.linalg.norm(registered.marker_offset - truth.marker_offset, axis=1)
     assert after < 0.001
     assert np.median(err[~guessed]) < 0.003 and err[~guessed].max() < 0.010, 1e3 * err[~guessed]
@@ -288,7 +292,8 @@ def test_static_fit_levels_the_feet():
     np.testing.assert_allclose(m1.coordinates(f1.static_posture[None])[0, others],
                                m0.coordinates(f0.static_posture[None])[0, others], atol=1e-9)
     assert abs(f1.rms_after - f0.rms_after) < 1e-4, (f1.rms_after, f0.rms_after)
-    np.testing.assert_allclose([f1.feet_levelled[s] for s in "rl"], ankle[True] - ankle[False], atol=1e-9)  # reported
+    # reported: the registration's turn, on its own posture fit of the frames (0.3 degrees from the fit's)
+    np.testing.assert_allclose([f1.feet_levelled[s] for s in "rl"], ankle[True] - ankle[False], atol=np.radians(0.5))
     assert f0.feet_levelled == {}
     q, turns = levelled_feet(m0, f0.static_posture[None])
     R, _ = Dynamics(m0, trials=1, dtype="float64").forward_kinematics(q)

@@ -166,15 +166,15 @@ def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass
         if model.unplaced_markers:
             raise ValueError(f"marker(s) {model.unplaced_markers} have no offset in the marker set: keep data.scale=true "
                              "to fit them from the static trial")
-        model, before, after = register_markers(model, static, feet_flat=dc.feet_flat)
+        model, before, after, turn = register_markers(model, static, feet_flat=dc.feet_flat)
         log.info("markers registered on %s without scaling: fit RMS %.1f mm -> %.1f mm", where, 1e3 * before, 1e3 * after)
         record = {"stature_m": model.stature, "segment_scale": dict(model.segment_scale), "static_rms_mm": 1e3 * after,
-                  "warnings": [], "functional_centres": {}, "feet_levelled_deg": {}}
+                  "warnings": [], "functional_centres": {}, "feet_levelled_deg": {k: float(np.degrees(v)) for k, v in turn.items()}}
     record["scaled"] = bool(dc.scale)
     record["offsets_fitted_on"] = where
     if register == "motion" and dc.static:  # opt-in: re-register the offsets on the motion's first second
         first = motion.select(motion.labels, frames=slice(0, max(2, int(motion.rate))))
-        model, before, after = register_markers(model, first)
+        model, before, after, _ = register_markers(model, first)
         log.info("markers re-registered on the first second of the motion (data.register=motion): fit RMS %.1f mm -> "
                  "%.1f mm; the scored data took part in the fit", 1e3 * before, 1e3 * after)
         record["offsets_fitted_on"] = f"{where}, then re-registered on the motion's first second"

@@ -121,7 +121,7 @@ class SubjectFit:
     warnings: list = field(default_factory=list)  # plausibility messages
     static_posture: np.ndarray | None = None  # (nq,) the fitted static posture (on the fitted model)
     centres: dict = field(default_factory=dict)  # "parent-child" joint -> [m] standard error of its functional centre held in the fit
-    feet_levelled: dict = field(default_factory=dict)  # side -> [rad] the static ankle's turn that levelled the foot
+    feet_levelled: dict = field(default_factory=dict)  # side -> [rad] the static ankles' turn that levelled the feet (median over frames)
 
 
 def scaled_copy(model: Model, stature_factor: float = 1.0, segment_scale: dict | None = None,
@@ -146,17 +146,17 @@ def scaled_copy(model: Model, stature_factor: float = 1.0, segment_scale: dict |
 
 
 def register_markers(model: Model, static: MarkerData, markers=None, q0: np.ndarray | None = None,
-                     feet_flat: bool = False) -> tuple[Model, float, float]:
+                     feet_flat: bool = False) -> tuple[Model, float, float, dict]:
     """Fit the model to the static frames and move each marker's offset to the data.
     ``feet_flat``: the frames stand with the feet flat on a level floor; each foot is levelled
     there (``levelled_feet``) before its markers are placed, which sets the ankle angle's zero.
-    Each marker weighs in the posture fit by (PRIOR_SD / its largest offset_sd)^2, so markers
-    placed by guess count less than landmarks; markers without an offset (NaN) are left out of it and
-    placed by it. ``q0``
-    (nq,): a posture known to be close (the subject fit's), from which an unbounded
+    Each marker weighs in the posture fit by (PRIOR_SD / its largest offset_sd)^2, so markers placed
+    by guess count less than landmarks; markers without an offset (NaN) are left out of it and placed
+    by it. ``q0`` (nq,): a posture known to be close (the subject fit's), from which an unbounded
     Levenberg-Marquardt fit of all frames at once suffices; else each frame is fitted inside the
     joint limits from a rigid start.
-    Returns (registered model, RMS before [m], RMS after [m]) over the static frames."""
+    Returns (registered model, RMS before [m], RMS after [m] over the static frames, the feet's
+    turn per side [rad] (median over the frames; empty without ``feet_flat``))."""
     names = [m for m in (markers or model.marker_names) if m in static.labels]
     idx_model = model.marker_index(names)
     F = static.nframes
@@ -174,13 +174,14 @@ def register_markers(model: Model, static: MarkerData, markers=None, q0: np.ndar
         q, rms_before = least_squares_posture(dyn, tgt, wp, rigid_yaw_start(dyn, tgt, wp), prior=1e-4)
     else:
         q, rms_before = least_squares_posture(dyn, tgt, wp, np.tile(q0, (len(frames), 1)), prior=1e-4, limits=False)
-    if feet_flat:
-        q, turns = levelled_feet(model, q)
-        tilt = {s: float(np.degrees(np.median(t))) for s, t in turns.items()}
-        log.info("feet levelled on %s: ankle dorsiflexion changed by %s deg", static.source, {s: round(v, 1) for s, v in tilt.items()})
-        if any(abs(v) > FEET_FLAT_WARN for v in tilt.values()):
+    q, turns = levelled_feet(model, q) if feet_flat else (q, {})
+    turn = {side: float(np.median(t)) for side, t in turns.items()}  # [rad]
+    if turn:
+        deg = {side: round(float(np.degrees(v)), 1) for side, v in turn.items()}
+        log.info("feet levelled on %s: ankle dorsiflexion changed by %s deg", static.source, deg)
+        if any(abs(v) > FEET_FLAT_WARN for v in deg.values()):
             log.warning("the feet of %s are %s deg from level: if the subject did not stand with the feet flat, set "
-                        "data.feet_flat=false", static.source, {s: round(v, 1) for s, v in tilt.items()})
+                        "data.feet_flat=false", static.source, deg)
     R, p = dyn.forward_kinematics(q)
     offs = model.marker_offset.copy()
     for i in idx_model:
@@ -195,7 +196,7 @@ def register_markers(model: Model, static: MarkerData, markers=None, q0: np.ndar
     x = dyn2.marker_positions(q)
     r = np.where(w[..., None] > 0, x - np.nan_to_num(tgt), 0.0)
     rms_after = float(np.sqrt((r ** 2).sum() / max(w.sum(), 1)))
-    return reg, float(np.median(rms_before)), rms_after
+    return reg, float(np.median(rms_before)), rms_after, turn
 
 
 class _Problem:
@@ -417,9 +418,8 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
             offs[i] = R[0, s].T @ (X[i] - p[0, s])
     fitted = replace(fitted, marker_names=list(generic.marker_names), marker_link=generic.marker_link.copy(), marker_offset=offs,
                      marker_offset_sd=generic.marker_offset_sd.copy())
-    registered, before, after = register_markers(fitted, static, names, q0=q_static, feet_flat=feet_flat)
-    q_levelled, turns = levelled_feet(registered, q_static[None]) if feet_flat else (q_static[None], {})
-    q_static = q_levelled[0]
+    registered, before, after, turn = register_markers(fitted, static, names, q0=q_static, feet_flat=feet_flat)
+    q_static = levelled_feet(registered, q_static[None])[0][0] if feet_flat else q_static  # as the offsets were placed
     unplaced = registered.unplaced_markers
     if unplaced:
         msg = f"marker(s) {unplaced} have no offset in the marker set and no sample in the static trial: dropped"
@@ -441,7 +441,7 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
                         rms_before=before if prob.prior[prob.used].any() else float("nan"), rms_after=after,
                         registered=names, prior_distance=prior_distance, prior_limit=prior_limit,
                         static_posture=q_static, centres={f"{c.parent}-{c.segment}": c.sd for c in centres or []},
-                        feet_levelled={side: float(t[0]) for side, t in turns.items()})
+                        feet_levelled=turn)
     report.warnings = plausibility(report)
     for w in report.warnings:
         log.warning("implausible subject fit: %s", w)
