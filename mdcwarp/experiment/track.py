@@ -160,8 +160,9 @@ def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass
             raise ValueError("data.functional needs data.static: the joint centres are placed in the static trial's frame")
         centres = functional_centres_of(dc, model, static) if dc.functional else None
         model, fit = fit_subject(model, static, mass=mass, fitted_on=where, centres=centres, feet_flat=dc.feet_flat)
+        turn = fit.feet_levelled
         record = {"stature_m": fit.stature, "segment_scale": fit.segment_scale, "static_rms_mm": 1e3 * fit.rms_after,
-                  "warnings": fit.warnings, "functional_centres": {k: 1e3 * v for k, v in fit.centres.items()}, "feet_levelled_deg": {k: float(np.degrees(v)) for k, v in fit.feet_levelled.items()}}
+                  "warnings": fit.warnings, "functional_centres": {k: 1e3 * v for k, v in fit.centres.items()}}
     else:
         if model.unplaced_markers:
             raise ValueError(f"marker(s) {model.unplaced_markers} have no offset in the marker set: keep data.scale=true "
@@ -169,9 +170,8 @@ def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass
         model, before, after, turn = register_markers(model, static, feet_flat=dc.feet_flat)
         log.info("markers registered on %s without scaling: fit RMS %.1f mm -> %.1f mm", where, 1e3 * before, 1e3 * after)
         record = {"stature_m": model.stature, "segment_scale": dict(model.segment_scale), "static_rms_mm": 1e3 * after,
-                  "warnings": [], "functional_centres": {}, "feet_levelled_deg": {k: float(np.degrees(v)) for k, v in turn.items()}}
-    record["scaled"] = bool(dc.scale)
-    record["offsets_fitted_on"] = where
+                  "warnings": [], "functional_centres": {}}
+    record.update(scaled=bool(dc.scale), offsets_fitted_on=where, feet_levelled_deg={k: float(np.degrees(v)) for k, v in turn.items()})
     if register == "motion" and dc.static:  # opt-in: re-register the offsets on the motion's first second
         first = motion.select(motion.labels, frames=slice(0, max(2, int(motion.rate))))
         model, before, after, _ = register_markers(model, first)
@@ -311,8 +311,8 @@ def paper_figures_for(result, outdir: str, label: int, k: int) -> list[str]:
 def _subject_attrs(subject: dict) -> dict:
     return {"subject_offsets_fitted_on": subject["offsets_fitted_on"], "subject_registration": subject["registration"],
             "subject_stature_m": subject["stature_m"], "subject_static_rms_mm": subject["static_rms_mm"],
-            "subject_segment_scale": json.dumps(subject["segment_scale"]),
-            "subject_functional_centres_mm": json.dumps(subject["functional_centres"]), "subject_feet_levelled_deg": json.dumps(subject["feet_levelled_deg"])}
+            "subject_segment_scale": json.dumps(subject["segment_scale"]), "subject_feet_levelled_deg": json.dumps(subject["feet_levelled_deg"]),
+            "subject_functional_centres_mm": json.dumps(subject["functional_centres"])}
 
 
 def _solver_for(cfg: TrackConf, b: Batch, k: int, nbatches: int):

@@ -170,9 +170,10 @@ def rigid_yaw_start(dyn: Dynamics, targets: np.ndarray, weights: np.ndarray) -> 
     return q
 
 
-def levelled_feet(model, q: np.ndarray) -> tuple[np.ndarray, dict]:
+def levelled_feet(model, q: np.ndarray, dyn: Dynamics | None = None) -> tuple[np.ndarray, dict]:
     """Postures q (F, nq) with each foot turned about its ankle's dorsiflexion axis until the
-    foot's long axis (x) is horizontal, and the turn per side (F,) [rad].
+    foot's long axis (x) is horizontal, and the turn per side (F,) [rad]. ``dyn``: a float64
+    Dynamics of ``model`` over F trials, where the caller has one.
 
     A static trial stands with the feet flat on the floor; the foot's markers sit at heights
     above the sole that no marker set knows, so the fit alone leaves the foot's pitch, and with
@@ -182,8 +183,10 @@ def levelled_feet(model, q: np.ndarray) -> tuple[np.ndarray, dict]:
     its coordinate, in closed form: the foot axis v turned by d about the world axis a has height
     (v_z - C) cos d + (a x v)_z sin d + C with C = a_z (a . v)."""
     q = np.array(q, dtype=np.float64)
-    placed = replace(model, marker_offset=np.nan_to_num(model.marker_offset))  # markers the fit has yet to place
-    R, _ = Dynamics(placed, trials=len(q), dtype="float64", device="cpu").forward_kinematics(q)
+    if dyn is None:
+        placed = replace(model, marker_offset=np.nan_to_num(model.marker_offset))  # markers the fit has yet to place
+        dyn = Dynamics(placed, trials=len(q), dtype="float64", device="cpu")
+    R, _ = dyn.forward_kinematics(q)
     turns = {}
     for side in ("r", "l"):
         name = f"ankle_dorsiflexion_{side}"

@@ -174,7 +174,7 @@ def register_markers(model: Model, static: MarkerData, markers=None, q0: np.ndar
         q, rms_before = least_squares_posture(dyn, tgt, wp, rigid_yaw_start(dyn, tgt, wp), prior=1e-4)
     else:
         q, rms_before = least_squares_posture(dyn, tgt, wp, np.tile(q0, (len(frames), 1)), prior=1e-4, limits=False)
-    q, turns = levelled_feet(model, q) if feet_flat else (q, {})
+    q, turns = levelled_feet(model, q, dyn) if feet_flat else (q, {})
     turn = {side: float(np.median(t)) for side, t in turns.items()}  # [rad]
     if turn:
         deg = {side: round(float(np.degrees(v)), 1) for side, v in turn.items()}
