@@ -44,6 +44,7 @@ from mdcwarp.dynamics import TRIAL_PAD
 from mdcwarp.fit import tai_chi
 from mdcwarp.model import PAPER_MARKERS, build_human
 from mdcwarp.sim import SPLIT_KERNELS, Reconstruction, SimSettings, Trial
+from mdcwarp.sim.kernels import LANES_KERNELS
 from mdcwarp.types import STATUS_DIVERGED
 
 FULL41 = yaml.safe_load((Path(__file__).resolve().parents[1] / "conf" / "markers" / "full41.yaml").read_text())["levels"]
@@ -145,17 +146,18 @@ def dmc_stages(device, T, levels, name, repeats, frames, data, block_dim=None, k
     for _ in range(repeats):
         rec.step(nsteps, block_dim, True)
     results = wp.timing_end()
-    total = {k: 0.0 for k in SPLIT_KERNELS}
-    for r in results:  # the task levels of a small batch run as the lanes kernel
-        k = "split_levels_kernel" if "split_levels_lanes_kernel" in r.name else \
-            next((k for k in SPLIT_KERNELS if k in r.name), None)
+    stages = tuple(dict.fromkeys(SPLIT_KERNELS))  # the range solves' two kernels run twice a step
+    lanes_of = {lanes: k for k, lanes in LANES_KERNELS.items()}  # the task levels of a small batch: lanes kernels
+    total = {k: 0.0 for k in stages}
+    for r in results:
+        k = next((lanes_of[x] for x in lanes_of if x in r.name), None) or next((k for k in stages if k in r.name), None)
         if k is not None:
             total[k] += 1e-3 * r.elapsed  # ms -> s
     per = repeats * nsteps * T
     return [dict(bench="dmc_stage", stage=k, kernel_code=rec.kernel_code, fast_math=rec.fast_math,
                  trial_pad=trial_pad, hierarchy=name, device=rec.device, dtype="float32", trials=T, dof=model.n,
                  markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=total[k] / per,
-                 repeats=repeats, block_dim=block_dim, lanes=rec.plan.lanes) for k in SPLIT_KERNELS]
+                 repeats=repeats, block_dim=block_dim, lanes=rec.plan.lanes) for k in stages]
 
 
 def mujoco_warp_anchor(device, T, repeats, steps=20):

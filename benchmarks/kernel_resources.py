@@ -27,7 +27,7 @@ from mdcwarp.model import build_human
 from mdcwarp.sim import kernels as SK
 from mdcwarp.sim.plan import LEVEL_LANES, native_key
 
-KERNELS = ("step_kernel",) + SK.SPLIT_KERNELS + ("split_levels_lanes_kernel",)
+KERNELS = ("step_kernel", *dict.fromkeys(SK.SPLIT_KERNELS), *SK.LANES_KERNELS.values())
 EIATTR_REGCOUNT, EIATTR_FRAME_SIZE, EIATTR_MIN_STACK_SIZE, EIATTR_MAX_STACK_SIZE = 0x2F, 0x11, 0x12, 0x23
 
 
@@ -88,7 +88,7 @@ def main(argv=None):
             for k in KERNELS:
                 d = Path(tmp) / f"{k}_{tree}_{fm}"
                 mod = getattr(K, k).module
-                if k == "split_levels_lanes_kernel":  # one trial per block of lanes: built for that block size
+                if k in SK.LANES_KERNELS.values():  # one trial per block of lanes: built for that block size
                     mod.options["block_dim"] = LEVEL_LANES
                 path = wp.compile_aot_module(mod, arch=a.arch, module_dir=str(d), use_ptx=False)[0]
                 res = cubin_resources(Path(path).read_bytes())

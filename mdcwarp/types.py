@@ -164,6 +164,8 @@ def _structs(scalar):
         Bw: wp.array3d(dtype=scalar)  # (T, R, n) unwhitened basis vectors of one level (recorded frames)
         Vq: wp.array3d(dtype=scalar)  # (T, n, n) orthonormal joint-space basis of the task rows (posture)
         nv: wp.array(dtype=wp.int32)  # (T,) its size; -1 until first built
+        range_on: wp.array2d(dtype=wp.int32)  # (T, n) range row of each coordinate this step: 0 none, 1 lower, 2 upper bound
+        range_solve: wp.array(dtype=wp.int32)  # (T,) this step's solves with range rows so far; -1 once the step needs no more
         sup: wp.array2d(dtype=wp.int32)  # (T, n) DoFs that move some controlled marker this step (support)
         insup: wp.array2d(dtype=wp.int32)  # (T, n) 1 + its position in sup where a DoF is in the support, else 0
         rlo: wp.array2d(dtype=wp.int32)  # (T, R) a row is zero outside support positions rlo..rhi-1

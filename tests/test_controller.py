@@ -119,9 +119,11 @@ def test_rank_loss_from_coincident_markers_stays_finite(setup):
 def test_trials_of_one_batch_may_differ_in_grouping_and_order(setup):
     model, data, q, qd = setup
     hier = [[L1, L2], [L2, L1], [L1 + L2], [["LWRA"], ["RSHO"], L2]]
-    batch, _ = _evaluate(model, data, hier, q, qd, gains=(100.0, 20.0))
+    # without the range task: its rows, on top of every hierarchy, would not be jointly feasible
+    # with the markers at this random state's accelerations
+    batch, _ = _evaluate(model, data, hier, q, qd, gains=(100.0, 20.0), joint_limits=False)
     for i, h in enumerate(hier):
-        single, _ = _evaluate(model, data, [h], q, qd, gains=(100.0, 20.0))
+        single, _ = _evaluate(model, data, [h], q, qd, gains=(100.0, 20.0), joint_limits=False)
         assert np.abs(batch[i] - single[0]).max() < 1e-10 * np.abs(single).max()
     # all these levels are jointly feasible: then priority order and grouping do not change qdd
     for i in (1, 2, 3):
@@ -129,24 +131,33 @@ def test_trials_of_one_batch_may_differ_in_grouping_and_order(setup):
 
 
 def test_joint_limit_task_pushes_back(setup):
-    """Joints beyond their limits, or heading for one and due within the margin of it in 2 / jl_kv
-    seconds at their present speed, get exactly qdd_i = jl_kp (limit less margin - q_i) - jl_kv qd_i
-    from the top level, whatever the marker levels below ask."""
+    """The ranges as inequalities jl_kp (lo' - q_i) - jl_kv qd_i <= qdd_i <= jl_kp (hi' - q_i) -
+    jl_kv qd_i (lo', hi': the limits less the margin): each joint whose acceleration without the
+    range task (an independent solve, the task off) breaks one gets exactly that bound from the top
+    level, whatever the marker levels below ask, and the result keeps every joint's inequality."""
     model, data, q, qd = setup
     i = model.dof_names.index("elbow_flexion_l")
     q2 = q.copy()
     q2[0, model.dof_qadr[i]] = model.q_upper[i] + 0.1  # beyond the limit
+    k = model.dof_names.index("knee_flexion_r")
+    q2[0, model.dof_qadr[k]] = model.q_lower[k] + 0.05  # inside, but heading for the bound at 3 rad/s
+    qd = qd.copy()
+    qd[0, k] = -3.0
     on, _ = _evaluate(model, data, [[L2]], q2, qd, joint_limits=True, jl_kp=100.0, jl_kv=10.0, jl_margin=0.02)
+    off, _ = _evaluate(model, data, [[L2]], q2, qd, joint_limits=False)
     lo, hi = model.q_lower + 0.02, model.q_upper - 0.02
     qv = q2[0, model.dof_qadr]  # each hinge's angle (ball DoFs have no interval: infinite limits)
-    v, look = qd[0], 2.0 / 10.0
-    up = (qv > model.q_upper) | ((v > 0) & (qv + look * v > hi))
-    down = (qv < model.q_lower) | ((v < 0) & (qv + look * v < lo))
-    active = np.flatnonzero((up | down) & (model.dof_type != 2))
-    assert i in active
-    assert len(active) > np.sum(((qv < lo) | (qv > hi)) & (model.dof_type != 2))  # some by their speed alone
-    expect = 100.0 * (np.where(up, hi, np.where(down, lo, qv)) - qv) - 10.0 * v
-    assert np.abs(on[0, active] - expect[active]).max() < 1e-8 * np.abs(expect[active]).max()
+    v = qd[0]
+    brake_lo, brake_hi = 100.0 * (lo - qv) - 10.0 * v, 100.0 * (hi - qv) - 10.0 * v
+    hinge = model.dof_type != 2
+    broken = hinge & ((off[0] < brake_lo) | (off[0] > brake_hi))
+    assert broken[i]
+    assert broken[k] and lo[k] < qv[k] < hi[k]  # inside its range, broken by its speed
+    held = np.where(off[0] < brake_lo, brake_lo, brake_hi)
+    scale = np.abs(held[broken]).max()
+    assert np.abs(on[0, broken] - held[broken]).max() < 1e-8 * scale
+    tol = 1e-8 * scale
+    assert np.all(on[0, hinge] >= brake_lo[hinge] - tol) and np.all(on[0, hinge] <= brake_hi[hinge] + tol)
     assert on[0, i] < -5.0  # back inside
 
 
@@ -167,8 +178,9 @@ def test_range_task_holds_ball_coordinates(setup, name, deg):
     """A ball's coordinate beyond its range (hip abduction 60 deg, range to 50) gets exactly
     c_dd* = jl_kp (bound - c) - jl_kv c_d from the top level, with the coordinate's row dc/dω
     checked here by finite differences of Model.coordinates along each of the ball's DoFs;
-    coordinates inside their range less the margin, too slow to reach it within 2 / jl_kv, get no
-    row (their acceleration is the marker levels' alone: the same as with the range task off)."""
+    coordinates inside their range less the margin whose accelerations keep within the brakes
+    (test_joint_limit_task_pushes_back) get no row (their acceleration is the marker levels'
+    alone: the same as with the range task off)."""
     model, data, q, qd = setup
     rng = np.random.default_rng(11)
     c = rng.uniform(-0.2, 0.2, len(model.coord_names))
@@ -189,7 +201,7 @@ def test_range_task_holds_ball_coordinates(setup, name, deg):
     expect = 100.0 * (target - c[k]) - 10.0 * row @ qd[0]
     assert abs(row @ on[0] - expect) < 1e-5 * abs(expect)
     assert (row @ on[0] < -5.0) if beyond_upper else (row @ on[0] > 5.0)  # pushed back inside
-    # inside the ranges less the margin, and too slow to reach them within 2 / jl_kv = 0.2 s
+    # inside the ranges less the margin, slowly: within the brakes
     inside = model.q_from_coordinates(np.clip(c, model.coord_lower + 0.1, model.coord_upper - 0.1))[None]
     a, _ = _evaluate(model, data, [[L2]], inside, 0.1 * qd, joint_limits=True, jl_kp=100.0, jl_kv=10.0, jl_margin=0.02)
     b0, _ = _evaluate(model, data, [[L2]], inside, 0.1 * qd, joint_limits=False)

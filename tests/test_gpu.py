@@ -1,4 +1,4 @@
-"""The GPU step (float32, four kernels per control step, CUDA fast math by default) against
+"""The GPU step (float32, split into kernels per control step, CUDA fast math by default) against
 ground truth and against the same step compiled without fast math; divergence detection under
 fast math. Skipped where no CUDA device is present (CI's CPU machine); run on a GPU with
 ``python -m pytest -q tests/test_gpu.py``."""

@@ -198,7 +198,8 @@ def test_realtime_one_trial(paper_run):
 
 
 def test_split_step_equals_fused_step():
-    """The step as four kernels per control step (the GPU's launch plan), its task levels with the
+    """The step as split kernels per control step (the GPU's launch plan, the range level's
+    solves included), its task levels with the
     lanes of a thread block sharing each trial's level rows (the GPU's plan for small batches; here
     four lanes as cooperative CPU fibers, whose barriers interleave them), gives the fused
     launch's numbers bit for bit (generic code, which compiles quickly; one thread per trial in
@@ -356,6 +357,37 @@ def test_small_batches_share_each_trial_between_lanes():
     for sms in (1, 46, 132):
         for trials in (1, 64, 4 * sms, 4 * sms + 1, 32768):
             assert level_lanes(trials, sms) == (LEVEL_LANES if trials <= 4 * sms else 1), (trials, sms)
+
+
+@pytest.mark.parametrize("levels", ["paper", "full41"])
+def test_motion_within_its_ranges_is_untouched(levels):
+    """Every range held (``joint_limits='all'``) on a motion that keeps to its ranges (the tai chi
+    on the exact model) gives the motion without the range task bit for bit: a coordinate gets a
+    row only where the markers' acceleration breaks its brake, and here none does. The same
+    trials with a range narrowed onto the motion's path get rows and keep to the narrowed range."""
+    import dataclasses
+
+    model = build_human()
+    data = tai_chi(duration=2.0)
+    spec = TaskSpec() if levels == "paper" else TaskSpec(levels=yaml.safe_load(
+        (ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"])
+    out = {}
+    for jl in ("none", "all"):
+        out[jl] = Reconstruction(model, data, [Trial(spec)], device="cpu", dtype="float64",
+                                 controller=ControllerSettings(joint_limits=jl), sim=SimSettings(settle=0.2)).run(progress=False)
+    np.testing.assert_array_equal(out["none"].q, out["all"].q)
+    # the right elbow's upper bound moved to 5 degrees below the largest flexion it reaches
+    k = model.coord_names.index("elbow_flexion_r")
+    peak = float(np.max(out["none"].angles[0][:, k]))
+    i = model.dof_names.index("elbow_flexion_r")
+    upper, coord_upper = np.array(model.q_upper, dtype=float), np.array(model.coord_upper, dtype=float)
+    upper[i] = coord_upper[k] = peak - np.deg2rad(5.0)
+    narrowed = dataclasses.replace(model, q_upper=upper, coord_upper=coord_upper)
+    res = Reconstruction(narrowed, data, [Trial(spec)], device="cpu", dtype="float64",
+                         controller=ControllerSettings(joint_limits="all"), sim=SimSettings(settle=0.2)).run(progress=False)
+    assert res.status == ["ok"]
+    assert np.max(res.angles[0][:, k]) <= upper[i] + np.deg2rad(0.5)
+    assert np.max(res.angles[0][:, k]) > upper[i] - np.deg2rad(2.0)  # held at the bound, not short of it
 
 
 def test_forearm_ranges_by_default_brake_a_runaway():

@@ -1,10 +1,15 @@
-"""The anatomical ranges as a task level that acts only near a bound (one trial per block of
-lanes; see ``control.kernels.resolve_level``).
+"""The anatomical ranges as inequalities on the coordinates' accelerations, held by a task level
+on top of the hierarchy for the coordinates that need it (one trial per block of lanes; see
+``control.kernels.resolve_level``).
 
-A coordinate inside its range, and not heading for a bound within the lookahead, has no row, so
-motion inside the range is untouched; one beyond a bound or due at it gets a row braking it onto
-the bound less a margin. Hinges and slides are their own coordinate; a ball's coordinates come
-from its quaternion (``dynamics.joints.ball_coordinates``).
+Each bound has a critically damped brake, the acceleration that would stop the coordinate at the
+bound less a margin (``range_brake``); the range is brake_lo <= c_dd <= brake_hi. The levels are
+solved first without range rows; a coordinate whose acceleration breaks a brake then gets a row
+holding that brake, and the levels are solved again (an active set, ``sim.kernels.range_check``).
+So motion that keeps to the inequality, in the range or heading for a bound that the markers turn
+round in time, is untouched, and the acceleration does not jump when a row comes or goes: it
+comes where the markers' acceleration meets the brake. Hinges and slides are their own coordinate;
+a ball's coordinates come from its quaternion (``dynamics.joints.ball_coordinates``).
 """
 
 # no `from __future__ import annotations`: Warp reads the annotations as types
@@ -17,22 +22,26 @@ from ..dynamics.joints import ball_coordinates
 from ..types import BALL
 from .kernels import add_path, resolve_level
 
-__all__ = ["FUNCTIONS", "range_target", "range_row", "range_rows", "joint_limit_level"]
+__all__ = ["FUNCTIONS", "range_brake", "range_side", "range_row", "range_rows", "joint_limit_level"]
 
 
 @wp.func
-def range_target(value: Any, rate: Any, lo: Any, hi: Any, margin: Any, lookahead: Any):
-    """The bound ``value`` is held at (``margin`` inside it) when the coordinate is beyond it, or
-    heading for it and due within the margin of it in ``lookahead`` [s] at its ``rate``; else
-    ``value`` (no row: motion inside the range is untouched). The lookahead is the time constant
-    of the row's critically damped brake, which then stops it at the bound instead of past it."""
-    target = value
-    ahead = value + rate * lookahead
-    if (rate < type(rate)(0.0) and ahead < lo + margin) or value < lo:
-        target = lo + margin
-    if (rate > type(rate)(0.0) and ahead > hi - margin) or value > hi:
-        target = hi - margin
-    return target
+def range_brake(value: Any, rate: Any, lo: Any, hi: Any, margin: Any, kp: Any, kv: Any):
+    """The coordinate accelerations of the range's two brakes: kp (lo' - c) - kv c_d and
+    kp (hi' - c) - kv c_d (lo', hi': the bounds ``margin`` inside; critically damped for
+    kp = kv^2 / 4). The range is the inequality brake_lo <= c_dd <= brake_hi."""
+    return kp * (lo + margin - value) - kv * rate, kp * (hi - margin - value) - kv * rate
+
+
+@wp.func
+def range_side(acc: Any, brake_lo: Any, brake_hi: Any):
+    """Which brake an acceleration ``acc`` breaks: 1 (the lower), 2 (the upper), 0 (neither)."""
+    side = int(0)
+    if acc < brake_lo:
+        side = 1
+    if acc > brake_hi:
+        side = 2
+    return side
 
 
 @wp.func
@@ -57,28 +66,35 @@ def range_row(mdl: Any, t: int, c: Any, Lt: Any, Jr: Any, r: int, leaf: int, acc
 
 @wp.func
 def range_rows(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any), w: Any, c: Any, tasks: Any,
-               dot_sup: wp.Function):
-    """The range level's rows (see joint_limit_level); returns their count."""
+               build: int, dot_sup: wp.Function):
+    """``build`` 0: mark (in c.range_on) the coordinates whose commanded acceleration c.qdd, from a
+    solve without their rows, breaks a brake (``range_brake``), and return how many were newly
+    marked. ``build`` 1: the rows of the marked coordinates (each holding the brake it broke);
+    returns their count. A coordinate is indexed by its DoF (a ball's k-th by its k-th DoF)."""
     zero = type(tasks.sr_eps)(0.0)
     n = mdl.n
     R = c.Jr.shape[1]
     Lt = w.L[t]
     Jr = c.Jr[t]
     qt = q[t]
+    acc = c.qdd[t]
+    mark = c.range_on[t]
     r = int(0)
-    look = zero  # the brake's time constant 1/omega = 2/kv (kp = kv^2/4: critically damped)
-    if tasks.jl_kv > zero:
-        look = type(zero)(2.0) / tasks.jl_kv
     for i in range(n):
         if mdl.jtype[i] == BALL:  # a ball's orientation has no interval per DoF
             continue
         qi = qt[mdl.qadr[i]]
-        target = range_target(qi, qd[t, i], mdl.q_lower[i], mdl.q_upper[i], tasks.jl_margin, look)
-        if target != qi and r < R:
+        blo, bhi = range_brake(qi, qd[t, i], mdl.q_lower[i], mdl.q_upper[i], tasks.jl_margin, tasks.jl_kp, tasks.jl_kv)
+        if build == 0:
+            if mark[i] == 0:
+                mark[i] = range_side(acc[i], blo, bhi)
+                if mark[i] != 0:
+                    r += 1
+        elif mark[i] != 0 and r < R:
             for k in range(n):
                 Jr[r, k] = zero
             Jr[r, i] = type(tasks.sr_eps)(1.0)
-            range_row(mdl, t, c, Lt, Jr, r, i, tasks.jl_kp * (target - qi) - tasks.jl_kv * qd[t, i], dot_sup)
+            range_row(mdl, t, c, Lt, Jr, r, i, wp.where(mark[i] == 1, blo, bhi), dot_sup)
             r += 1
     unbounded = type(zero)(1e30)  # below the bounds upload_models gives a coordinate it leaves free
     for b in range(mdl.nball):
@@ -92,15 +108,22 @@ def range_rows(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=
             if k != 1 and cb < type(cb)(0.25):
                 continue
             rate = zero
+            cacc = zero  # the rows' own rate of change left out: a bound is met at small speeds
             for j in range(3):
                 rate += rows[k, j] * qd[t, d + j]
-            target = range_target(cv[k], rate, lo[k], hi[k], tasks.jl_margin, look)
-            if target != cv[k] and r < R:
+                cacc += rows[k, j] * acc[d + j]
+            blo, bhi = range_brake(cv[k], rate, lo[k], hi[k], tasks.jl_margin, tasks.jl_kp, tasks.jl_kv)
+            if build == 0:
+                if mark[d + k] == 0:
+                    mark[d + k] = range_side(cacc, blo, bhi)
+                    if mark[d + k] != 0:
+                        r += 1
+            elif mark[d + k] != 0 and r < R:
                 for j in range(n):
                     Jr[r, j] = zero
                 for j in range(3):
                     Jr[r, d + j] = rows[k, j]
-                range_row(mdl, t, c, Lt, Jr, r, d + 2, tasks.jl_kp * (target - cv[k]) - tasks.jl_kv * rate, dot_sup)
+                range_row(mdl, t, c, Lt, Jr, r, d + 2, wp.where(mark[d + k] == 1, blo, bhi), dot_sup)
                 r += 1
     return r
 
@@ -110,11 +133,10 @@ def joint_limit_level(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d
                       tasks: Any, jacobi_tol: Any, lane: int, lanes_of: wp.Function, sync: wp.Function, dot_sup: wp.Function,
                       add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function, cho_solve: wp.Function,
                       gram_rhs: wp.Function):
-    """Top level, the anatomical ranges as inequalities: a coordinate beyond a bound, or heading
-    for it within ``jl_margin`` or 2 / jl_kv seconds of it (``range_target``), gets a row braking
-    it onto the bound less the margin
-    (c_dd* = jl_kp (bound - c) - jl_kv c_d); elsewhere it has no row, so motion inside the
-    range is untouched. Hinges and slides are their own coordinate; a ball's three coordinates
+    """Top level, the anatomical ranges as inequalities: each coordinate marked in c.range_on (a
+    solve without its row broke one of its brakes, ``range_rows``) gets a row asking for that
+    brake, c_dd* = jl_kp (bound less the margin - c) - jl_kv c_d; the others have no row. Hinges
+    and slides are their own coordinate; a ball's three coordinates
     (its sequence of axes) come from its quaternion, their rows from ball_coordinates; near the
     sequence's gimbal pose (|c2| > 75 degrees) the outer two are left free (undefined there),
     the middle one is kept.
@@ -122,7 +144,7 @@ def joint_limit_level(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d
     lanes, barrier, loops and solves)."""
     lanes = lanes_of()
     if lane == 0:
-        c.nr[t] = range_rows(mdl, t, q, qd, w, c, tasks, dot_sup)
+        c.nr[t] = range_rows(mdl, t, q, qd, w, c, tasks, 1, dot_sup)
     if lanes > 1:
         sync()
     r = c.nr[t]
@@ -131,4 +153,4 @@ def joint_limit_level(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d
                       cho_solve, gram_rhs)
 
 
-FUNCTIONS = (range_target, range_row, range_rows, joint_limit_level)
+FUNCTIONS = (range_brake, range_side, range_row, range_rows, joint_limit_level)

@@ -104,7 +104,9 @@ class ControllerSettings:
             'all' (every coordinate; it costs marker error while the girdle's and the feet's
             coordinates sit beyond their ranges on real data: benchmarks/README.md) or 'none'.
             true / false mean 'all' / 'none'.
-        jl_margin [rad], jl_kp [1/s^2], jl_kv [1/s]: its activation margin and gains.
+        jl_margin [rad], jl_kp [1/s^2], jl_kv [1/s]: the margin inside each bound and the gains of
+            the brake toward it; a coordinate gets a row only where the hierarchy's acceleration
+            without it breaks jl_kp (bound - c) - jl_kv c_d (``control.ranges``).
         max_rows: rows per level at most (3 per marker); None: from the largest level.
     """
 

@@ -67,6 +67,8 @@ def alloc_controller_work(S, T: int, R: int, n: int, joint_posture: bool, device
     cw.nb = wp.zeros(T, dtype=wp.int32, device=device)
     cw.Vq = alloc((T, n, n) if joint_posture else (T, 1, 1), s, device, pad=pad)
     cw.nv = wp.full(T, -1, dtype=wp.int32, device=device)
+    cw.range_on = alloc((T, n), wp.int32, device, pad=pad)
+    cw.range_solve = wp.zeros(T, dtype=wp.int32, device=device)
     cw.sup = alloc((T, n), wp.int32, device, pad=pad)
     cw.insup = alloc((T, n), wp.int32, device, pad=pad)
     cw.rlo = alloc((T, R), wp.int32, device, pad=pad)

@@ -2,9 +2,9 @@
 
 One thread per trial runs ``nsteps`` control steps back to back (trials never interact, so no
 synchronisation is needed between steps), which removes launch overhead on the CPU and keeps
-all intermediate values in the trial's own scratch on a GPU. The same step split into four
+all intermediate values in the trial's own scratch on a GPU. The same step split into a few
 kernels per control step serves the GPU (``SPLIT_KERNELS``); for a small batch its task levels
-run as ``split_levels_lanes_kernel``, one trial per thread block whose lanes share each level's
+run as the lanes kernels (``LANES_KERNELS``), one trial per thread block whose lanes share each level's
 rows (``lane``, ``lanes_of``, ``sync`` of the functions below; the one-thread kernels pass
 ``0, one_lane, no_sync``).
 
@@ -27,18 +27,30 @@ from .._warp import per_scalar
 from ..control import kernels as CK
 from ..control.kernels import add_path, begin, error_estimate, finish, posture, resolve_level, servo
 from ..control.linalg import block_lanes, block_sync, no_sync, one_lane
-from ..control.ranges import joint_limit_level
+from ..control.ranges import joint_limit_level, range_rows
 from ..dynamics import kernels as DK
 from ..dynamics.algorithms import dynamics_terms
 from ..dynamics.joints import integrate_positions
 from ..dynamics.markers import marker_kinematics, marker_position
 from ..types import STATUS_DIVERGED, STATUS_OK, structs
 
-__all__ = ["get", "step_kernels", "SPLIT_KERNELS", "goal_at", "clock", "step_dynamics", "advance", "record", "marker_levels",
+__all__ = ["get", "step_kernels", "SPLIT_KERNELS", "LANES_KERNELS", "RANGE_SOLVES", "goal_at", "clock", "step_dynamics", "advance", "record", "marker_levels",
            "task_levels"]
 
-SPLIT_KERNELS = ("split_dynamics_kernel", "split_levels_kernel", "split_finish_kernel", "split_advance_kernel")
-"""The step as four kernels per control step, in launch order (see :mod:`mdcwarp.sim.plan`)."""
+RANGE_SOLVES = 2
+"""Solves of the levels with range rows per control step at most, after the one without: the
+first takes the coordinates that the markers drive past a range, the second those that the first's
+rows push past one (a joint's two coordinates sharing its markers). Most steps need none."""
+
+SPLIT_KERNELS = ("split_dynamics_kernel", "split_levels_kernel", "split_check_kernel",
+                 *("split_range_levels_kernel", "split_check_kernel") * RANGE_SOLVES, "split_finish_kernel",
+                 "split_advance_kernel")
+"""The step as kernels per control step, in launch order (see :mod:`mdcwarp.sim.plan`): the
+range solves' kernels return at once for the trials that need none."""
+
+LANES_KERNELS = {"split_levels_kernel": "split_levels_lanes_kernel",
+                 "split_range_levels_kernel": "split_range_levels_lanes_kernel"}
+"""The split kernels that have a variant with a block of lanes per trial (small batches)."""
 
 
 def step_kernels(scalar, key: tuple = (), fast_math: bool = False):
@@ -221,17 +233,18 @@ def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: An
 
 @wp.func
 def task_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: Any, c: Any, tasks: Any, g: Any,
-                rec: Any, lane: int, lanes_of: wp.Function, sync: wp.Function, marker_rows: wp.Function, jacobi_tol: Any,
+                rec: Any, ranges: int, lane: int, lanes_of: wp.Function, sync: wp.Function, marker_rows: wp.Function, jacobi_tol: Any,
                 dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
                 cho_solve: wp.Function, gram_rhs: wp.Function):
-    """The joint-limit level (when on) and every marker level, in priority order (the build's
-    marker rows, loops and solves; ``lanes_of()`` threads of a block per trial, see marker_levels)."""
+    """The range level (``ranges`` set: the rows ``c.qdd``, the hierarchy's acceleration without
+    them, calls for) and every marker level, in priority order (the build's marker rows, loops and
+    solves; ``lanes_of()`` threads of a block per trial, see marker_levels)."""
     lanes = lanes_of()
     if lane == 0:
         begin(mdl, t, c)
     if lanes > 1:
         sync()
-    if tasks.jl_on != 0:
+    if ranges != 0:
         joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks, jacobi_tol, lane, lanes_of, sync, dot_sup, add2_sup, mgs_rows,
                           cholesky, cho_solve, gram_rhs)
     marker_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, lane, lanes_of, sync, marker_rows, jacobi_tol, dot_sup,
@@ -258,14 +271,43 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
     jacobi_tol = C.jacobi_tol
 
     @wp.func
+    def range_check(mdl: ModelArrays, t: int, use_posture: int, refresh: int, st: State, w: Work, c: CWork,
+                    tasks: Tasks):
+        """After solve c.range_solve[t] of the levels (0: without range rows): its posture, then
+        whether another solve is due. An active set: the coordinates whose commanded acceleration
+        breaks a range (range_rows) get rows on top of the hierarchy, and the levels are solved
+        again, up to RANGE_SOLVES times (a row can push another coordinate past its range). The
+        posture's joint-space basis built for range rows is rebuilt at the next step."""
+        s = c.range_solve[t]
+        if s >= 0:
+            if use_posture != 0:
+                posture(mdl, t, st.q, st.qd, w, c, tasks, wp.where(s == 0, refresh, 1), whiten, whitened_force, dot_sup,
+                        sub_sup, proj_off)
+                if s > 0:
+                    c.nv[t] = -1
+            due = int(-1)
+            if tasks.jl_on != 0 and s < RANGE_SOLVES:
+                if s == 0:
+                    for i in range(mdl.n):
+                        c.range_on[t, i] = 0
+                unwhiten(mdl, w.L[t], c.z[t], c.qdd[t])
+                if range_rows(mdl, t, st.q, st.qd, w, c, tasks, 0, dot_sup) > 0:
+                    due = s + 1
+            c.range_solve[t] = due
+
+    @wp.func
     def control(mdl: ModelArrays, v: int, t: int, d: int, time: scalar, slot: int, use_posture: int, refresh: int,
                 st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record, torque: wp.array(dtype=scalar)):
-        """Dynamics terms, every level, posture: commanded qdd (c.qdd) and ``torque``."""
+        """Dynamics terms, every level, posture: commanded qdd (c.qdd) and ``torque``; solved
+        again with range rows while a solve breaks a range (range_check)."""
         step_dynamics(mdl, v, t, st, w, ltdl_inplace)
-        task_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, 0, one_lane, no_sync, marker_rows, jacobi_tol, dot_sup,
-                    add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
-        if use_posture != 0:
-            posture(mdl, t, st.q, st.qd, w, c, tasks, refresh, whiten, whitened_force, dot_sup, sub_sup, proj_off)
+        solve = int(0)
+        while solve >= 0:  # one call site: the levels' code is large
+            task_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, wp.where(solve > 0, 1, 0), 0, one_lane,
+                        no_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
+            c.range_solve[t] = solve
+            range_check(mdl, t, use_posture, refresh, st, w, c, tasks)
+            solve = c.range_solve[t]
         finish(mdl, t, w, c, torque, unwhiten, whitened_force)
 
     fast = {"fast_math": True} if fast_math else None
@@ -303,8 +345,9 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
         t = wp.tid()
         active, time, slot, refresh = clock(t, st, g, rec, prm)
         if active != 0:
-            task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, 0, one_lane, no_sync,
-                        marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
+            task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, 0, 0, one_lane,
+                        no_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
+            c.range_solve[t] = 0
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_levels_lanes_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
@@ -317,9 +360,42 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
         if lane < lanes:  # a CPU without cooperative blocks runs one lane per block: lane 0 does it all
             active, time, slot, refresh = clock(t, st, g, rec, prm)
             if active != 0:
-                task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, lane, block_lanes,
-                            block_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve,
-                            gram_rhs)
+                task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, 0, lane,
+                            block_lanes, block_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky,
+                            cho_solve, gram_rhs)
+                if lane == 0:
+                    c.range_solve[t] = 0
+
+    @wp.kernel(enable_backward=False, module="unique", module_options=fast)
+    def split_check_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
+                           prm: Params):
+        t = wp.tid()
+        active, time, slot, refresh = clock(t, st, g, rec, prm)
+        if active != 0:
+            range_check(mdl, t, 1, refresh, st, w, c, tasks)  # the solve's posture; another solve due?
+
+    @wp.kernel(enable_backward=False, module="unique", module_options=fast)
+    def split_range_levels_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
+                                  prm: Params):
+        """The levels solved again with the range rows, for the trials range_check marked."""
+        t = wp.tid()
+        active, time, slot, refresh = clock(t, st, g, rec, prm)
+        if active != 0 and c.range_solve[t] > 0:
+            task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, 1, 0, one_lane,
+                        no_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
+
+    @wp.kernel(enable_backward=False, module="unique", module_options=fast)
+    def split_range_levels_lanes_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals,
+                                        rec: Record, prm: Params):
+        """split_range_levels_kernel with one trial per thread block (as split_levels_lanes_kernel)."""
+        t, lane = wp.tid()
+        lanes = wp.block_dim()
+        if lane < lanes:
+            active, time, slot, refresh = clock(t, st, g, rec, prm)
+            if active != 0 and c.range_solve[t] > 0:
+                task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, 1, lane,
+                            block_lanes, block_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky,
+                            cho_solve, gram_rhs)
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_finish_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
@@ -327,7 +403,6 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
         t = wp.tid()
         active, time, slot, refresh = clock(t, st, g, rec, prm)
         if active != 0:
-            posture(mdl, t, st.q, st.qd, w, c, tasks, refresh, whiten, whitened_force, dot_sup, sub_sup, proj_off)
             finish(mdl, t, w, c, c.torque[t], unwhiten, whitened_force)
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
@@ -355,6 +430,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
 
     return SimpleNamespace(step_kernel=step_kernel, split_dynamics_kernel=split_dynamics_kernel,
                            split_levels_kernel=split_levels_kernel, split_levels_lanes_kernel=split_levels_lanes_kernel,
+                           split_check_kernel=split_check_kernel, split_range_levels_kernel=split_range_levels_kernel,
+                           split_range_levels_lanes_kernel=split_range_levels_lanes_kernel,
                            split_finish_kernel=split_finish_kernel,
                            split_advance_kernel=split_advance_kernel, controller_kernel=controller_kernel,
                            control=control)

@@ -6,7 +6,7 @@ of time, what is timed and what runs are the same kernels.
 
 - generic kernel code: one fused kernel advances every trial by a whole chunk of steps;
 - native kernel code on the CPU: the same fused kernel, compiled for the skeleton;
-- native kernel code on a GPU: four kernels per control step (``SPLIT_KERNELS``), each with its
+- native kernel code on a GPU: a few kernels per control step (``SPLIT_KERNELS``), each with its
   own register allocation (fused, the straight-line tree solves spill), replayed from a CUDA
   graph of one capture frame, compiled with CUDA fast math when ``SimSettings.fast_math``;
 - on a GPU, thread blocks sized to the batch (:func:`gpu_block_dim`): one thread carries a trial,
@@ -70,7 +70,7 @@ def level_lanes(trials: int | None, sm_count: int | None, max_trials_per_sm: int
 @dataclass(frozen=True)
 class LaunchPlan:
     """Kernels of one configuration: scalar type, device, skeleton key (empty: generic code),
-    fast math (GPU only), whether each control step runs as the four split kernels, the
+    fast math (GPU only), whether each control step runs as the split kernels, the
     threads per block of the step's launches (GPU only; each size is its own build) and the
     threads per trial of the split task levels (``lanes``; 1: one thread per trial)."""
 
@@ -105,7 +105,7 @@ class LaunchPlan:
         return SK.step_kernels(self.scalar, self.key, self.fast_math)
 
     def launches(self, split: bool | None = None) -> list:
-        """(kernel, threads per block) of each launch in order: the four split kernels of a
+        """(kernel, threads per block) of each launch in order: the split kernels of a
         control step (the task levels with ``lanes`` threads per trial where lanes > 1) or the
         fused one (``split`` None: as the plan runs them)."""
         ns = self.namespace
@@ -114,8 +114,8 @@ class LaunchPlan:
             return [(ns.step_kernel, self.block_dim)]
         out = []
         for name in SK.SPLIT_KERNELS:
-            if name == "split_levels_kernel" and self.lanes > 1:
-                out.append((ns.split_levels_lanes_kernel, self.lanes))
+            if name in SK.LANES_KERNELS and self.lanes > 1:
+                out.append((getattr(ns, SK.LANES_KERNELS[name]), self.lanes))
             else:
                 out.append((getattr(ns, name), self.block_dim))
         return out
@@ -123,7 +123,7 @@ class LaunchPlan:
     def launch(self, kernel, block_dim: int, trials: int, inputs: list) -> None:
         """One launch of a split kernel over ``trials`` trials (a trial per block of lanes for
         the lanes kernel)."""
-        if kernel is self.namespace.split_levels_lanes_kernel:
+        if any(kernel is getattr(self.namespace, name) for name in SK.LANES_KERNELS.values()):
             wp.launch(kernel, dim=(trials, block_dim), inputs=inputs, device=self.device, block_dim=block_dim)
         else:
             wp.launch(kernel, dim=trials, inputs=inputs, device=self.device, block_dim=block_dim)

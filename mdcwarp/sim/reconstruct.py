@@ -376,7 +376,7 @@ class Reconstruction:
 
     def advance(self, nsteps: int) -> None:
         """``nsteps`` control steps the way :meth:`run` takes them (recording included): one fused
-        launch, or four kernels per step, on a GPU replayed from a CUDA graph of one capture frame."""
+        launch, or the split kernels of each step, on a GPU replayed from a CUDA graph of one capture frame."""
         if not self.plan.split:  # the fused kernel: one launch
             self.step(nsteps)
             return
@@ -394,7 +394,7 @@ class Reconstruction:
     def step(self, nsteps: int, block_dim: int | None = None, split: bool | None = None) -> None:
         """Advance every trial by ``nsteps`` control steps, recording as :meth:`run` does, without a
         graph (:meth:`advance` is what :meth:`run` calls). ``split`` runs each control step as the
-        four split kernels, or (False) all ``nsteps`` in one fused launch; None: as the plan runs.
+        split kernels (``SPLIT_KERNELS``), or (False) all ``nsteps`` in one fused launch; None: as the plan runs.
         ``block_dim``: threads per block on a GPU (None: the plan's, sized to the batch)."""
         split = self.plan.split if split is None else bool(split)
         block_dim = self.plan.block_dim if block_dim is None else int(block_dim)

@@ -56,7 +56,7 @@ class SimSettings:
         kernel_code: how the step walks the skeleton in its tree solves (mass-matrix factor and
             solve, whitening, marker rows): 'native' compiles them for this skeleton (and the
             links that carry markers) as straight-line code and unrolls the support loops (one
-            kernel build per skeleton; on a GPU the step then runs as four kernels per control
+            kernel build per skeleton; on a GPU the step then runs as a few kernels per control
             step, replayed from a CUDA graph); 'generic' walks the parent array at run time in one
             fused kernel (one build for every skeleton). 'auto' = 'native'. Same results to
             rounding. Throughput of both: ``benchmarks/README.md``.
