@@ -84,6 +84,7 @@ def step_cost(trials: int = 512, rounds: int = 3) -> None:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--only", default="", help="comma-separated trial names: " + ", ".join(TRIALS))
+    ap.add_argument("--limits", default="none,forearm,all", help="comma-separated solver.joint_limits settings")
     ap.add_argument("--step-cost", action="store_true", help="time the step with the default ranges against none")
     a = ap.parse_args(argv)
     if a.step_cost:
@@ -94,7 +95,7 @@ def main(argv=None):
         print(json.dumps({"skipped": f"{SHARED} absent"}))
         return
     for name in names:
-        for limits in ("none", "forearm", "all"):
+        for limits in a.limits.split(","):
             model, res = run_overrides(TRIALS[name] + [f"solver.joint_limits={limits}"])
             exc = excursions(model, res)
             worst = max(exc.items(), key=lambda kv: kv[1][1]) if exc else (None, (0.0, 0.0))
