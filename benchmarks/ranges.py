@@ -70,14 +70,18 @@ def step_cost(trials: int = 512, rounds: int = 3) -> None:
             r.plan.load()
             r.step(r.spf)
         times = {k: [] for k in recs}
+        cpu = {k: [] for k in recs}  # the process's CPU time: a VM's stolen time left out
         for _ in range(rounds):
             for k, r in recs.items():
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 r.step(2 * r.spf)
                 times[k].append((time.perf_counter() - t0) / (2 * r.spf * trials))
+                cpu[k].append((time.process_time() - c0) / (2 * r.spf * trials))
         med = {k: 1e6 * statistics.median(v) for k, v in times.items()}
+        med_cpu = {k: 1e6 * statistics.median(v) for k, v in cpu.items()}
         print(json.dumps({"bench": "range_task_step_cost", "hierarchy": name, "trials": trials, "threads": 1,
                           "us_per_trial_step": {k: round(v, 3) for k, v in med.items()},
+                          "cpu_us_per_trial_step": {k: round(v, 3) for k, v in med_cpu.items()},
                           "ratio_forearm_to_none": round(med["forearm"] / med["none"], 4)}), flush=True)
 
 

@@ -60,7 +60,7 @@ def _gpu_present() -> bool:
     (["data=c3d", "data.path=/no/such/file.c3d"], "/no/such/file.c3d: no such file"),
     (["data=c3d", "data.path={not_c3d}"], "not a C3D file"), (["data=nosuch"], "data/nosuch"),
     (["device=cuda"], "no CUDA device is available"),
-    (["solver.joint_limits=forarm"], "solver.joint_limits='forarm': use one of none, forearm, all"),
+    (["solver.joint_limits=forarm"], "solver.joint_limits='forarm': use one of none, forearm, limbs, all"),
 ])
 def test_user_error_is_one_line_and_exit_2(tmp_path, overrides, message):
     """A user error (bad key, value, marker, file, device, group option) prints one line starting

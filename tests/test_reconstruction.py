@@ -406,6 +406,7 @@ def test_forearm_ranges_by_default_brake_a_runaway():
     from mdcwarp.control import range_dofs
 
     assert range_dofs(model.dof_names, "forearm").sum() == 6 and range_dofs(model.dof_names, True).all()
+    assert range_dofs(model.dof_names, "limbs").sum() == 10
     assert not range_dofs(model.dof_names, "none").any()
     with pytest.raises(ValueError, match="joint_limits"):
         Reconstruction(model, data, [Trial()], device="cpu", controller=ControllerSettings(joint_limits="arms"))

@@ -101,7 +101,9 @@ class ControllerSettings:
         joint_limits: which coordinates the range task at the top of the hierarchy holds inside
             their anatomical ranges: 'forearm' (default: pronation, wrist flexion and deviation,
             which the markers see only through small levers, so that they wander and spin up),
-            'all' (every coordinate; it costs marker error while the girdle's and the feet's
+            'limbs' (those, the elbows and the knees, which a real trial can bend backwards where
+            a marker is off; a row on a knee moves the hip and pelvis with it, dynamically
+            consistent, and an unstable trial then spins the hip instead), 'all' (every coordinate; it costs marker error while the girdle's and the feet's
             coordinates sit beyond their ranges on real data: benchmarks/README.md) or 'none'.
             true / false mean 'all' / 'none'.
         jl_margin [rad], jl_kp [1/s^2], jl_kv [1/s]: the margin inside each bound and the gains of
@@ -135,7 +137,9 @@ class ControllerSettings:
                 raise ValueError(f"controller.{name}={v!r} must be finite and {'> 0' if name in ('vmax', 'amax') else '>= 0'}")
 
 
-RANGE_SETS = {"none": (), "forearm": ("pronation_", "wrist_flexion_", "wrist_deviation_"), "all": None}
+FOREARM_RANGES = ("pronation_", "wrist_flexion_", "wrist_deviation_")
+RANGE_SETS = {"none": (), "forearm": FOREARM_RANGES, "limbs": (*FOREARM_RANGES, "elbow_flexion_", "knee_flexion_"),
+              "all": None}
 """The coordinates each ``ControllerSettings.joint_limits`` choice holds, by DoF-name prefix (None:
 every one)."""
 

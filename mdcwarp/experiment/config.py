@@ -88,7 +88,7 @@ class SolverConf:
     sr_threshold: float = ControllerSettings.sr_threshold
     amax: Optional[float] = ControllerSettings.amax  # noqa: UP045
     posture_metric: str = ControllerSettings.posture_metric
-    joint_limits: str = ControllerSettings.joint_limits  # none | forearm | all (true / false: all / none)
+    joint_limits: str = ControllerSettings.joint_limits  # none | forearm | limbs | all (true / false: all / none)
     qd_limit: Optional[float] = SimSettings.qd_limit  # noqa: UP045
     divergence_factor: float = SimSettings.divergence_factor
     max_reseats: int = SimSettings.max_reseats
