@@ -329,8 +329,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
                     record(mdl, v, t, d, time, slot, st, w, c, g, rec, torque, unwhiten)
                 advance(mdl, t, st, w, c, g, prm, torque, ltdl_solve)
 
-    # The same step as four kernels per control step (SPLIT_KERNELS): each stage gets its own
-    # register allocation (fused, the native straight-line solves spill on a GPU).
+    # The same step as kernels per control step (SPLIT_KERNELS): each stage gets its own register
+    # allocation (fused, the native straight-line solves spill on a GPU).
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_dynamics_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
                               prm: Params):
@@ -374,6 +374,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
         if active != 0:
             range_check(mdl, t, 1, refresh, st, w, c, tasks)  # the solve's posture; another solve due?
 
+    # The range solves' own kernels: with ``ranges`` a constant 0 the first solve's kernel is built
+    # without the range level (sm_90: 56 stack bytes against 232 with it, 570 against 864 kB).
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_range_levels_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
                                   prm: Params):
