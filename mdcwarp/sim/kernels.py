@@ -4,9 +4,9 @@ One thread per trial runs ``nsteps`` control steps back to back (trials never in
 synchronisation is needed between steps), which removes launch overhead on the CPU and keeps
 all intermediate values in the trial's own scratch on a GPU. The same step split into a few
 kernels per control step serves the GPU (``SPLIT_KERNELS``); for a small batch its task levels
-run as the lanes kernels (``LANES_KERNELS``), one trial per thread block whose lanes share each level's
-rows (``lane``, ``lanes_of``, ``sync`` of the functions below; the one-thread kernels pass
-``0, one_lane, no_sync``).
+run as the lanes kernels (``LANES_KERNELS``), one trial per thread block whose lanes share each
+level's rows (``lane``, ``lanes_of``, ``sync`` of the functions below; the one-thread kernels
+pass ``0, one_lane, no_sync``).
 
 The functions are module-level and generic; ``get(scalar, parent, marker_links, fast_math)``
 assembles the kernels of one build, binding its tree solves, loops and small solves (generic, or
@@ -34,8 +34,8 @@ from ..dynamics.joints import integrate_positions
 from ..dynamics.markers import marker_kinematics, marker_position
 from ..types import STATUS_DIVERGED, STATUS_OK, structs
 
-__all__ = ["get", "step_kernels", "SPLIT_KERNELS", "LANES_KERNELS", "RANGE_SOLVES", "goal_at", "clock", "step_dynamics", "advance", "record", "marker_levels",
-           "task_levels"]
+__all__ = ["get", "step_kernels", "SPLIT_KERNELS", "LANES_KERNELS", "RANGE_SOLVES", "goal_at", "clock", "step_dynamics",
+           "advance", "record", "marker_levels", "task_levels"]
 
 RANGE_SOLVES = 2
 """Solves of the levels with range rows per control step at most, after the one without: the
@@ -233,8 +233,8 @@ def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: An
 
 @wp.func
 def task_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: Any, c: Any, tasks: Any, g: Any,
-                rec: Any, ranges: int, lane: int, lanes_of: wp.Function, sync: wp.Function, marker_rows: wp.Function, jacobi_tol: Any,
-                dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
+                rec: Any, ranges: int, lane: int, lanes_of: wp.Function, sync: wp.Function, marker_rows: wp.Function,
+                jacobi_tol: Any, dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
                 cho_solve: wp.Function, gram_rhs: wp.Function):
     """The range level (``ranges`` set: the rows ``c.qdd``, the hierarchy's acceleration without
     them, calls for) and every marker level, in priority order (the build's marker rows, loops and
@@ -374,8 +374,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
         if active != 0:
             range_check(mdl, t, 1, refresh, st, w, c, tasks)  # the solve's posture; another solve due?
 
-    # The range solves' own kernels: with ``ranges`` a constant 0 the first solve's kernel is built
-    # without the range level (sm_90: 56 stack bytes against 232 with it, 570 against 864 kB).
+    # The range solves' own kernels: with ``ranges`` a constant 0 the first solve's kernel is
+    # compiled without the range level, and spills less (benchmarks/README.md, "active set").
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_range_levels_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,
                                   prm: Params):
