@@ -103,8 +103,9 @@ class ControllerSettings:
             which the markers see only through small levers, so that they wander and spin up),
             'limbs' (those, the elbows and the knees, which a real trial can bend backwards where
             a marker is off; a row on a knee moves the hip and pelvis with it, dynamically
-            consistent, and an unstable trial then spins the hip instead), 'all' (every coordinate; it costs marker error while the girdle's and the feet's
-            coordinates sit beyond their ranges on real data: benchmarks/README.md) or 'none'.
+            consistent, and an unstable trial then spins the hip instead), 'all' (every
+            coordinate; it costs marker error while the girdle's and the feet's coordinates sit
+            beyond their ranges on real data: benchmarks/README.md) or 'none'.
             true / false mean 'all' / 'none'.
         jl_margin [rad], jl_kp [1/s^2], jl_kv [1/s]: the margin inside each bound and the gains of
             the brake toward it; a coordinate gets a row only where the hierarchy's acceleration
