@@ -128,11 +128,10 @@ def _hamner_models(markerset, register):
 
 def test_hamner_from_labels_and_segments_alone(shared_data, tmp_path):
     """The bundled Delaware set stripped of its offsets and fitted from subject02_static.trc: on the
-    first 3 s of the running trial, motion-registered, the marker RMS is within 2.5 mm of the
-    bundled set's under the same registration (measured 8.08 against 6.08 mm; 7.84 against 6.07
-    before the static feet were levelled. The issue's goal, 2 mm, is measured on the whole trial
-    by benchmarks/markerset.py: 8.15 against 6.16; the margin is for that knife edge). Static-only registration of
-    the bundled set: measured 12.2 mm, under the 15 mm goal (15.5 before the static fit raised the
+    first 3 s of the running trial, motion-registered, the marker RMS is within the issue's 2 mm of
+    the bundled set's under the same registration (measured 7.54 against 6.08 mm; 8.08 before the
+    standing prior kept the static trunk and legs upright). Static-only registration of the
+    bundled set: measured 12.2 mm, under the 15 mm goal (15.5 before the static fit raised the
     girdle with the arms). The summary record says which data the offsets were fitted on."""
     from mdcwarp.experiment.track import make_solver
     from mdcwarp.fit.scaling import register_markers
@@ -153,7 +152,7 @@ def test_hamner_from_labels_and_segments_alone(shared_data, tmp_path):
             e = res.marker_error[:, res.time >= 0.5][:, :, res.controlled[0] > 0]
             rms[label] = 1e3 * np.sqrt(np.nanmean(e ** 2, axis=(1, 2)))  # (static, motion) [mm]
     assert rms["bundled"][0] < 15.0, rms
-    assert abs(rms["stripped"][1] - rms["bundled"][1]) < 2.5, rms
+    assert abs(rms["stripped"][1] - rms["bundled"][1]) < 2.0, rms
 
 
 def test_hamner_fit_with_every_label_renamed(shared_data):
@@ -314,3 +313,23 @@ def test_a_static_trial_on_tiptoe_is_reported(caplog):
         _, fit = fit_subject(build_human(markerset="cmu41"), static, mass=80.0)
     assert any("data.feet_flat=false" in r.getMessage() for r in caplog.records), [r.getMessage() for r in caplog.records]
     assert all(np.degrees(v) > 20.0 for v in fit.feet_levelled.values()), fit.feet_levelled
+
+
+def test_a_standing_trial_is_fitted_upright():
+    """The Delaware set stripped of its offsets on a synthetic static trial (standing straight, arms
+    raised): without the standing prior the fit trades a crouch for stature (measured: pelvis pitch
+    32, hips 47, knees 31-35 degrees); with it (``standing``, the default) the trunk, hips and knees
+    stay within 26 degrees of the truth and the registered offsets move closer to it."""
+    ms = load_markerset("delaware")
+    truth, static = _static(markerset=ms)
+    trunk_and_legs = [truth.coord_names.index(c) for c in ("pelvis_pitch", "lumbar_flexion", "hip_flexion_r",
+                                                           "hip_flexion_l", "knee_flexion_r", "knee_flexion_l")]
+    true = np.degrees(truth.coordinates(static.q_true[:1])[0, trunk_and_legs])
+    angle, offset_error = {}, {}
+    for standing in (True, False):
+        model, fit = fit_subject(build_human(markerset=_without_offsets(ms)), static, mass=80.0, standing=standing)
+        angle[standing] = np.degrees(model.coordinates(fit.static_posture[None])[0, trunk_and_legs]) - true
+        offset_error[standing] = np.median(np.linalg.norm(model.marker_offset - truth.marker_offset, axis=1))
+    assert np.abs(angle[True]).max() < 26.0, angle
+    assert np.abs(angle[False]).max() > 30.0, angle
+    assert offset_error[True] < offset_error[False], offset_error

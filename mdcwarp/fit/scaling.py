@@ -14,18 +14,18 @@ its segment frame then has to look plausible:
   long bone marks its distal joint (every protocol puts a landmark there). These joints are what
   carry the stature and the segment lengths without priors.
 
-The length factors are pulled toward de Leva's proportions (factor 1) and left and right toward
-each other, and bounded; the posture weakly toward the upright zero pose; a robust loss keeps a
-bad prior or an off-surface marker from dominating. Then each marker's offset is registered: set
-to where the static frames put it in the fitted model (``register_markers``), the "marker placer",
-at the posture that fits the markers best with each weighted by how well its offset is known.
+The length factors are pulled toward de Leva's proportions (factor 1), left and right toward each
+other, and bounded; the posture toward the upright zero pose (a standing trial's trunk and legs
+firmly: ``STANDING_SD``); a robust loss keeps a bad prior or an off-surface marker from dominating.
+Each marker's offset is then registered (``register_markers``, the "marker placer"): set to where
+the static frames put it, at the posture that fits the markers best with each weighted by how well
+its offset is known.
 
-One static pose leaves some things open without priors: how far below the pelvis markers the hip
-centres sit, and the turn of a segment about its own axis when its markers surround it. The
-fitted set then places markers a few centimetres from where offsets taken from an atlas would
-(benchmarks/markerset.py); motion registration, or priors, close most of that gap, and the
-joint centres and knee axes of a functional trial (``centres``, from ``fit.functional``) fix the
-first and, where the thigh carries a marker frame, the knee's place along the leg.
+One static pose leaves open, without priors, how far below the pelvis markers the hip centres sit
+and the turn of a segment about its own axis when its markers surround it: the fitted set places
+markers centimetres from where an atlas would (benchmarks/markerset.py). Motion registration or
+priors close most of that gap; a functional trial's joint centres and knee axes (``centres``, from
+``fit.functional``) fix the first and, where the thigh carries a marker frame, the knee's place.
 """
 
 from __future__ import annotations
@@ -83,6 +83,10 @@ SHOULDER_RHYTHM_SD = 0.17
 studies' range)."""
 POSTURE_SD = 1.0
 """[rad] pull of the static posture toward the upright zero pose (fixes turns the markers leave free)."""
+STANDING_SD = 0.3
+"""[rad] that pull on the trunk, hips and knees of a standing static trial: markers without priors
+can trade a crouch for stature and segment lengths, the upright stance they stood in cannot."""
+STANDING_DOFS = ("lumbar_", "hip_", "knee_")
 FACTOR_BOUNDS = (0.6, 1.6)
 """Bounds of every fitted factor (the plausibility warnings start well inside them)."""
 LOSS = "soft_l1"
@@ -192,8 +196,7 @@ def register_markers(model: Model, static: MarkerData, markers=None, q0: np.ndar
         local = np.einsum("fji,fj->fi", R[ok, link], tgt[ok, i] - p[ok, link])  # R^T (x - p)
         offs[i] = local.mean(0)
     reg = replace(model, marker_offset=offs)
-    dyn2 = Dynamics(replace(reg, marker_offset=np.nan_to_num(offs)), trials=len(frames), dtype="float64", device="cpu")
-    x = dyn2.marker_positions(q)
+    x = Dynamics(replace(reg, marker_offset=np.nan_to_num(offs)), trials=len(frames), dtype="float64", device="cpu").marker_positions(q)
     r = np.where(w[..., None] > 0, x - np.nan_to_num(tgt), 0.0)
     rms_after = float(np.sqrt((r ** 2).sum() / max(w.sum(), 1)))
     return reg, float(np.median(rms_before)), rms_after, turn
@@ -204,7 +207,7 @@ class _Problem:
     factors [nseg], the radii of the segments that carry markers without priors); finite-difference
     Jacobians batched in Warp launches."""
 
-    def __init__(self, generic: Model, targets: np.ndarray, mass: float):
+    def __init__(self, generic: Model, targets: np.ndarray, mass: float, standing: bool = False):
         self.g = generic
         self.mass = mass
         self.X = targets  # (K, 3) [m] static positions of the markers used (model order)
@@ -223,9 +226,7 @@ class _Problem:
         groups = [n[:-2] if n.endswith(("_l", "_r")) else n for n in generic.segment_names]
         self.reach_segments = sorted({int(s) for s in self.seg_of[self.used] if groups[s] in REACH_GROUPS})
         self.q_base = generic.neutral_q()
-        lin = generic.dof_type != BALL
-        lin &= ~generic.root_dofs
-        self.lin = lin
+        self.lin = lin = (generic.dof_type != BALL) & ~generic.root_dofs
         lo = np.where(lin, generic.q_lower, -np.inf)
         hi = np.where(lin, generic.q_upper, np.inf)
         for name, (lo_deg, hi_deg) in FIT_RANGE.items():
@@ -233,6 +234,8 @@ class _Problem:
                 j = generic.dof_names.index(name)
                 lo[j], hi[j] = max(lo[j], np.deg2rad(lo_deg)), min(hi[j], np.deg2rad(hi_deg))
         self.q_lo, self.q_hi = lo, hi
+        sd = [STANDING_SD if standing and n.startswith(STANDING_DOFS) else POSTURE_SD for n in generic.dof_names]
+        self.posture_sd = np.array(sd)[~generic.root_dofs]
         # (clavicle elevation DoF, torso segment, upper-arm segment) of each side with a girdle
         names = generic.segment_names
         self.girdles = [(generic.dof_names.index(f"clavicle_elevation_{s}"), names.index("torso"), names.index(f"upper_arm_{s}"))
@@ -291,7 +294,7 @@ class _Problem:
         rhythm = [(qs[:, self.g.dof_qadr[d]] - SHOULDER_RHYTHM * np.maximum(0.0, arm_elevation(R, t, ua) - np.radians(30.0)))
                   / SHOULDER_RHYTHM_SD for d, t, ua in self.girdles]
         return np.concatenate([prior_res.reshape(B, -1), surface, over / AXIS_MARGIN_SD, reach, logf / SCALE_SD, sides,
-                               np.array(rhythm).T.reshape(B, -1), dq[:, ~self.g.root_dofs] / POSTURE_SD], axis=1)
+                               np.array(rhythm).T.reshape(B, -1), dq[:, ~self.g.root_dofs] / self.posture_sd], axis=1)
 
     def evaluate(self, x):
         dq, logk, logf, radii = self.split(x)
@@ -319,10 +322,9 @@ class _Problem:
         rows = self.residuals_of(models, np.tile(q, (1 + S, 1)), lfs, np.tile(radii, (1 + S, 1)), np.tile(dq, (1 + S, 1)))
         J[:, n: n + 1 + S] = ((rows - r0) / h).T
         # radius columns: each surface row depends on its segment's radius alone, with slope -1/SURFACE_SD
-        used = self.used
-        free = ~self.prior[used]
-        first = 3 * int(self.prior[used].sum())
-        for row, c in enumerate(self.radius_of[used][free]):
+        free = ~self.prior[self.used]
+        first = 3 * int(self.prior[self.used].sum())
+        for row, c in enumerate(self.radius_of[self.used][free]):
             J[first + row, n + 1 + S + c] = -1.0 / SURFACE_SD
         return J
 
@@ -359,7 +361,7 @@ def _factor(model: Model, si: int) -> float:
 
 
 def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, fitted_on: str = "",
-                centres: list | None = None, feet_flat: bool = True) -> tuple[Model, SubjectFit]:
+                centres: list | None = None, feet_flat: bool = True, standing: bool = True) -> tuple[Model, SubjectFit]:
     """The subject scaled and its markers placed from a static trial (see the module docstring).
 
     Args:
@@ -371,6 +373,8 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
             each child segment's origin is held on its centre, within the centre's spread.
         feet_flat: the static frames stand with the feet flat on a level floor: the feet are levelled
             there, so ankle dorsiflexion 0 means the foot flat under a vertical shank (see ``levelled_feet``).
+        standing: the static frames are a standing trial: the trunk and legs are pulled toward upright
+            (STANDING_SD); false where they are frames of a motion (no static trial given).
 
     Returns:
         (fitted model with registered offsets, :class:`SubjectFit`). Markers the static frames lack
@@ -388,7 +392,7 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
     with warnings.catch_warnings():  # a marker never seen in the static frames stays NaN: left out
         warnings.simplefilter("ignore", RuntimeWarning)
         X[generic.marker_index(names)] = np.nanmean(static.xyz[:, static.index(names)], axis=0)
-    prob = _Problem(generic, X, mass)
+    prob = _Problem(generic, X, mass, standing=standing)
     start = _start(generic, prob)
     S = prob.nseg
     x0 = np.concatenate([start, [0.0], np.zeros(S), np.full(len(prob.radius_segments), 0.05)])
@@ -412,9 +416,8 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
         offs[i] = offs[i] * k_rel * seg[generic.segment_names[s]] / _factor(generic, s)
     # markers without a prior go where the static posture puts them, then every marker is registered
     R, p = prob.frames([fitted], q_static[None])
-    for i in prob.used:
+    for i, s in zip(prob.used, prob.seg_of[prob.used]):
         if not prob.prior[i]:
-            s = prob.seg_of[i]
             offs[i] = R[0, s].T @ (X[i] - p[0, s])
     fitted = replace(fitted, marker_names=list(generic.marker_names), marker_link=generic.marker_link.copy(), marker_offset=offs,
                      marker_offset_sd=generic.marker_offset_sd.copy())
@@ -422,8 +425,7 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
     q_static = levelled_feet(registered, q_static[None])[0][0] if feet_flat else q_static  # as the offsets were placed
     unplaced = registered.unplaced_markers
     if unplaced:
-        msg = f"marker(s) {unplaced} have no offset in the marker set and no sample in the static trial: dropped"
-        log.warning(msg)
+        log.warning("marker(s) %s have no offset in the marker set and no sample in the static trial: dropped", unplaced)
     if unplaced or virtual:  # the joint centres were markers of the fit only
         keep = [i for i, m in enumerate(registered.marker_names) if m not in unplaced + virtual]
         registered = replace(registered, marker_names=[registered.marker_names[i] for i in keep],
@@ -439,9 +441,8 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
             prior_limit[m] = prior_bound(d, prob.prior_sd[i])
     report = SubjectFit(stature=registered.stature, segment_scale=seg, fitted_on=fitted_on or static.source,
                         rms_before=before if prob.prior[prob.used].any() else float("nan"), rms_after=after,
-                        registered=names, prior_distance=prior_distance, prior_limit=prior_limit,
-                        static_posture=q_static, centres={f"{c.parent}-{c.segment}": c.sd for c in centres or []},
-                        feet_levelled=turn)
+                        registered=names, prior_distance=prior_distance, prior_limit=prior_limit, static_posture=q_static,
+                        centres={f"{c.parent}-{c.segment}": c.sd for c in centres or []}, feet_levelled=turn)
     report.warnings = plausibility(report)
     for w in report.warnings:
         log.warning("implausible subject fit: %s", w)
@@ -480,7 +481,6 @@ def plausibility(fit: SubjectFit) -> list[str]:
     for seg, f in fit.segment_scale.items():
         if not flo <= f <= fhi:
             out.append(f"segment {seg} is scaled x{f:.2f} (outside {flo}-{fhi}): check the segment of its markers")
-    for seg, f in fit.segment_scale.items():
         if seg.endswith("_l") and seg[:-2] + "_r" in fit.segment_scale:
             g = fit.segment_scale[seg[:-2] + "_r"]
             if abs(f - g) / max(min(f, g), 1e-9) > PLAUSIBLE_ASYMMETRY:
