@@ -374,7 +374,7 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
         feet_flat: the static frames stand with the feet flat on a level floor: the feet are levelled
             there, so ankle dorsiflexion 0 means the foot flat under a vertical shank (see ``levelled_feet``).
         standing: the static frames are a standing trial: the trunk and legs are pulled toward upright
-            (STANDING_SD); false where they are frames of a motion (no static trial given).
+            (STANDING_SD), unless ``centres`` hold the joints; false for frames of a motion.
 
     Returns:
         (fitted model with registered offsets, :class:`SubjectFit`). Markers the static frames lack
@@ -392,7 +392,7 @@ def fit_subject(generic: Model, static: MarkerData, mass: float | None = None, f
     with warnings.catch_warnings():  # a marker never seen in the static frames stays NaN: left out
         warnings.simplefilter("ignore", RuntimeWarning)
         X[generic.marker_index(names)] = np.nanmean(static.xyz[:, static.index(names)], axis=0)
-    prob = _Problem(generic, X, mass, standing=standing)
+    prob = _Problem(generic, X, mass, standing=standing and not centres)  # joint centres fix the stance better
     start = _start(generic, prob)
     S = prob.nseg
     x0 = np.concatenate([start, [0.0], np.zeros(S), np.full(len(prob.radius_segments), 0.05)])
