@@ -319,7 +319,8 @@ def test_a_standing_trial_is_fitted_upright():
     """The Delaware set stripped of its offsets on a synthetic static trial (standing straight, arms
     raised): without the standing prior the fit trades a crouch for stature (measured: pelvis pitch
     32, hips 47, knees 31-35 degrees); with it (``standing``, the default) the trunk, hips and knees
-    stay within 26 degrees of the truth and the registered offsets move closer to it."""
+    stay within 26 degrees of the truth (measured: 23, the right knee) and the registered offsets
+    move closer to it (median 58.0 -> 45.5 mm)."""
     ms = load_markerset("delaware")
     truth, static = _static(markerset=ms)
     trunk_and_legs = [truth.coord_names.index(c) for c in ("pelvis_pitch", "lumbar_flexion", "hip_flexion_r",
