@@ -334,3 +334,27 @@ def test_a_standing_trial_is_fitted_upright():
     assert np.abs(angle[True]).max() < 26.0, angle
     assert np.abs(angle[False]).max() > 30.0, angle
     assert offset_error[True] < offset_error[False], offset_error
+
+
+def test_the_standing_prior_follows_data_standing_and_data_static(tmp_path, monkeypatch):
+    """The job leans the static posture toward upright only for a static trial (``data.static``)
+    that stands (``data.standing``, default true); a motion's frames standing in for one keep the
+    weak prior."""
+    import mdcwarp.experiment.track as track
+    from mdcwarp.experiment.config import DataConf
+
+    class Seen(Exception):
+        pass
+
+    def capture(*args, standing, **kw):
+        raise Seen(standing)
+
+    monkeypatch.setattr(track, "fit_subject", capture)
+    _, static = _static()
+    write_trc(tmp_path / "static.trc", static)
+    cases = {(str(tmp_path / "static.trc"), True): True, (str(tmp_path / "static.trc"), False): False, (None, True): False}
+    for (path, standing), expect in cases.items():
+        dc = DataConf(kind="trc", path="motion.trc", static=path, standing=standing)
+        with pytest.raises(Seen) as seen:
+            track.fit_subject_from_config(dc, build_human(markerset="cmu41"), static, 80.0)
+        assert seen.value.args[0] is expect, (path, standing)

@@ -8,4 +8,5 @@ static: null       # static trial for scaling; null = the first 10 frames of the
 functional: null   # functional trial (hip, trunk, head circles, knee bends; needs data.static): joint centres for the fit
 scale: true        # fit stature, segment factors and marker offsets to the static trial (offsets optional in the marker set)
 feet_flat: true    # the static frames stand with the feet flat: the feet are levelled there (ankle angle 0 = foot flat)
+standing: true     # data.static stands upright: the fit leans its trunk, hips and knees toward upright (false: seated, lying)
 register: auto     # static: offsets from the static trial only | motion: re-registered on the motion's first second | auto: static when data.static is given

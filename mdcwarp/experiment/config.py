@@ -69,6 +69,7 @@ class DataConf:
     opensim_model: Optional[str] = None  # noqa: UP045  .osim model for OpenSim's IK in the comparison
     drop_outliers: bool = True  # file data: samples that break their segment's marker distances (swaps, ghosts) become gaps
     feet_flat: bool = True  # the static frames stand with the feet flat: the feet are levelled there (ankle angle 0 = foot flat under a vertical shank)
+    standing: bool = True  # data.static stands upright: the subject fit leans its trunk, hips and knees toward upright (false for a seated or lying static trial)
     register: str = "auto"  # offsets from: static (the static trial only) | motion (then re-registered on the motion's first second) | auto (static when data.static is given)
 
 

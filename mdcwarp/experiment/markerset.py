@@ -37,7 +37,7 @@ def run_markerset(cfg, outdir: str) -> str:
     static = without_outliers(dc, read_markers(str(path), **kw), generic)
     centres = functional_centres_of(dc, generic, static) if dc.functional else None
     model, fit = fit_subject(generic, static, mass=float(mc.mass), fitted_on=f"static trial {path}", centres=centres,
-                             feet_flat=dc.feet_flat)
+                             feet_flat=dc.feet_flat, standing=dc.standing)
     base = os.path.splitext(os.path.basename(str(mc.markerset)))[0]
     name = cfg.name or f"{base}_fitted"
     out = cfg.out or os.path.join(outdir, f"{name}.yaml")

@@ -3,7 +3,7 @@ entries with their own settings), each with its static trial, marker set and hie
 
 ``data.paths`` entries are paths or glob patterns (``/lab/s01/*.c3d``), or mappings with a
 ``path`` (or pattern) and any of ``static``, ``functional``, ``up``, ``first_frame``, ``last_frame``, ``scale``,
-``feet_flat``, ``register``, ``markerset`` and ``markers`` (a hierarchy: a name from ``conf/markers``, a YAML file
+``feet_flat``, ``standing``, ``register``, ``markerset`` and ``markers`` (a hierarchy: a name from ``conf/markers``, a YAML file
 with ``levels``, or the levels themselves); what an entry does not give comes from the job's
 ``data``, ``model.markerset`` and ``markers``. Each file is read by its extension (.c3d, .trc).
 
@@ -30,7 +30,7 @@ __all__ = ["Recording", "recordings_from_config", "match_static", "hierarchy_lev
 
 log = logging.getLogger("mdcwarp")
 
-RECORDING_KEYS = ("path", "static", "functional", "up", "first_frame", "last_frame", "scale", "feet_flat", "register", "markerset",
+RECORDING_KEYS = ("path", "static", "functional", "up", "first_frame", "last_frame", "scale", "feet_flat", "standing", "register", "markerset",
                   "markers")
 """What a ``data.paths`` entry may set for its recording."""
 
@@ -152,7 +152,7 @@ def recordings_from_config(cfg: TrackConf) -> list[Recording]:
         static = spec.get("static")
         if static is None and statics:
             static = statics[0] if len(statics) == 1 else match_static(path, statics)
-        own = {k: spec[k] for k in ("functional", "up", "first_frame", "last_frame", "scale", "feet_flat", "register") if k in spec}
+        own = {k: spec[k] for k in ("functional", "up", "first_frame", "last_frame", "scale", "feet_flat", "standing", "register") if k in spec}
         d = replace(dc, kind=kind, path=path, paths=None, static=static, **own)
         lv = hierarchy_levels(spec["markers"]) if "markers" in spec else levels
         out.append(Recording(d, str(spec.get("markerset", mc.markerset)), lv, label))

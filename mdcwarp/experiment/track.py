@@ -159,7 +159,7 @@ def fit_subject_from_config(dc: DataConf, model: Model, motion: MarkerData, mass
         if dc.functional and not dc.static:
             raise ValueError("data.functional needs data.static: the joint centres are placed in the static trial's frame")
         centres = functional_centres_of(dc, model, static) if dc.functional else None
-        model, fit = fit_subject(model, static, mass=mass, fitted_on=where, centres=centres, feet_flat=dc.feet_flat, standing=bool(dc.static))
+        model, fit = fit_subject(model, static, mass=mass, fitted_on=where, centres=centres, feet_flat=dc.feet_flat, standing=dc.standing and bool(dc.static))
         turn = fit.feet_levelled
         record = {"stature_m": fit.stature, "segment_scale": fit.segment_scale, "static_rms_mm": 1e3 * fit.rms_after,
                   "warnings": fit.warnings, "functional_centres": {k: 1e3 * v for k, v in fit.centres.items()}}
