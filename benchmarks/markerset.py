@@ -10,6 +10,11 @@ Cases:
   ``_functional`` the fit also holds the ball-joint centres of a synthetic functional trial (hip,
   trunk, head and arm circles, knee bends, 1 mm noise; ``mdcwarp.fit.functional_trial``), whose
   distance from the true joints is reported [mm] (a hinge's: of the true joint from its axis).
+- ``standing_prior_<set>``: the segments-only fit with and without the standing prior
+  (``fit_subject(standing=...)``) on subjects it was not chosen on: 1.62 and 1.95 m tall, thighs
+  x0.97, forearms x1.03, 70 kg, in three static poses (``STATIC_POSE``; arms low at 15-20 degrees;
+  the right knee, hip and trunk bent 3-5 degrees), seed 1: offset error median / p90 [mm] and
+  stature [m] per case, and the means over the cases.
 - ``hamner_offsets``: the bundled Delaware set and the same set stripped of its offsets, both fitted
   to subject02_static.trc; the distribution of the distance between their registered offsets [mm].
   ``_knee_axes``: the stripped set's fit also holds the knee axes of the running trial.
@@ -96,6 +101,32 @@ def synthetic(setname: str, priors: bool, functional: bool = False) -> dict:
             "offset_error_by_segment_mm": by_segment, **row,
             "thigh_r": fit.segment_scale["thigh_r"], "torso": fit.segment_scale["torso"],
             "fit_s": round(time.perf_counter() - t0, 2)}
+
+
+def standing_prior(setname: str) -> dict:
+    from mdcwarp.fit import fit_subject, static_trial
+    from mdcwarp.fit.synthetic import STATIC_POSE
+    from mdcwarp.model import build_human, load_markerset
+
+    ms = load_markerset(setname)
+    poses = {"t_pose": STATIC_POSE,
+             "arms_low": {**STATIC_POSE, "shoulder_abduction_r": 20.0, "shoulder_abduction_l": 15.0,
+                          "clavicle_elevation_r": 0.0, "clavicle_elevation_l": 0.0},
+             "bent_right_leg": {**STATIC_POSE, "knee_flexion_r": 5.0, "hip_flexion_r": 3.0, "ankle_dorsiflexion_r": 5.0,
+                                "lumbar_flexion": 5.0}}
+    rows, mean = {}, {"with": [], "without": []}
+    for stature in (1.62, 1.95):
+        truth = build_human(stature=stature, mass=70.0, segment_scale={"thigh": 0.97, "forearm": 1.03}, markerset=ms)
+        for pose_name, pose in poses.items():
+            static = static_trial(truth, pose=pose, seed=1)
+            row = {}
+            for label, standing in (("without", False), ("with", True)):
+                model, fit = fit_subject(build_human(markerset=_strip(ms)), static, mass=70.0, standing=standing)
+                err = 1e3 * np.linalg.norm(model.marker_offset - truth.marker_offset, axis=1)
+                row[label] = [round(float(np.median(err)), 1), round(float(np.percentile(err, 90)), 1), round(fit.stature, 3)]
+                mean[label].append(row[label][:2])
+            rows[f"{stature}_{pose_name}"] = row
+    return {"cases": rows, "mean_median_p90_mm": {k: np.round(np.mean(v, axis=0), 1).tolist() for k, v in mean.items()}}
 
 
 def hamner_offsets(running_as_functional: bool = False) -> dict:
@@ -226,6 +257,7 @@ def main():
     tmp = Path(tempfile.mkdtemp())
     cases = {f"synthetic_{s}_{'priors' if p else 'segments_only'}{'_functional' if f else ''}": (lambda s=s, p=p, f=f: synthetic(s, p, f))
              for s in ("cmu41", "delaware") for p in (True, False) for f in (False, True)}
+    cases.update({f"standing_prior_{s}": (lambda s=s: standing_prior(s)) for s in ("cmu41", "delaware")})
     real = {"hamner_offsets": hamner_offsets, "hamner_offsets_knee_axes": lambda: hamner_offsets(True),
             "hamner_running_bundled": lambda: hamner_running(False, tmp),
             "hamner_running_segments_only": lambda: hamner_running(True, tmp),
