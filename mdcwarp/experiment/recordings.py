@@ -30,8 +30,9 @@ __all__ = ["Recording", "recordings_from_config", "match_static", "hierarchy_lev
 
 log = logging.getLogger("mdcwarp")
 
-RECORDING_KEYS = ("path", "static", "functional", "up", "first_frame", "last_frame", "scale", "feet_flat", "standing", "register", "markerset",
-                  "markers")
+OWN_DATA_KEYS = ("functional", "up", "first_frame", "last_frame", "scale", "feet_flat", "standing", "register")
+"""The ``data`` settings a ``data.paths`` entry may override for its recording."""
+RECORDING_KEYS = ("path", "static", *OWN_DATA_KEYS, "markerset", "markers")
 """What a ``data.paths`` entry may set for its recording."""
 
 FILE_KINDS = {".c3d": "c3d", ".trc": "trc"}
@@ -152,7 +153,7 @@ def recordings_from_config(cfg: TrackConf) -> list[Recording]:
         static = spec.get("static")
         if static is None and statics:
             static = statics[0] if len(statics) == 1 else match_static(path, statics)
-        own = {k: spec[k] for k in ("functional", "up", "first_frame", "last_frame", "scale", "feet_flat", "standing", "register") if k in spec}
+        own = {k: spec[k] for k in OWN_DATA_KEYS if k in spec}
         d = replace(dc, kind=kind, path=path, paths=None, static=static, **own)
         lv = hierarchy_levels(spec["markers"]) if "markers" in spec else levels
         out.append(Recording(d, str(spec.get("markerset", mc.markerset)), lv, label))
