@@ -8,6 +8,7 @@ speed against the truth's (root translation excluded). Metrics cover the tracked
 job's summary: frames flagged re-seated or diverged are left out and counted).
 
     python benchmarks/robustness.py [--only NAME,...] [--list] [--quick] [--set OVERRIDE ...]
+    python benchmarks/robustness.py --step-cost   # the step with the lever's damping against without (timing)
 
 ``--quick`` shortens the synthetic cases to 6 s (the suite's short versions live in
 tests/test_robustness.py). Real-data cases read ../shared/data and are skipped where it is absent.
@@ -116,14 +117,53 @@ def measure(model, res) -> dict:
     return row
 
 
+def step_cost(trials: int = 512, rounds: int = 3) -> None:
+    """µs per trial-step of the whole step on the CPU (one thread, float32, tai chi with 5 mm
+    noise: the goals filtered as the job does) with ``solver.lever`` from the noise (the default)
+    and 0 (off), interleaved rounds, medians: one line per hierarchy."""
+    import statistics
+
+    import yaml
+
+    from mdcwarp.control import PAPER_LEVELS, ControllerSettings, TaskSpec
+    from mdcwarp.fit import tai_chi
+    from mdcwarp.model import build_human
+    from mdcwarp.sim import Reconstruction, SimSettings, Trial
+
+    full41 = yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]
+    model, data = build_human(), tai_chi(duration=6.0, noise_mm=5.0)
+    for name, levels in (("paper", [list(x) for x in PAPER_LEVELS]), ("full41", full41)):
+        recs = {k: Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * trials, device="cpu", dtype="float32",
+                                  controller=ControllerSettings(lever=lever), sim=SimSettings(settle=0.0, chunk=64, threads=1))
+                for k, lever in (("off", 0.0), ("lever", None))}
+        for r in recs.values():
+            r.plan.load()
+            r.step(r.spf)
+        times = {k: [] for k in recs}
+        for _ in range(rounds):
+            for k, r in recs.items():
+                t0 = time.perf_counter()
+                r.step(2 * r.spf)
+                times[k].append((time.perf_counter() - t0) / (2 * r.spf * trials))
+        med = {k: 1e6 * statistics.median(v) for k, v in times.items()}
+        print(json.dumps({"bench": "lever_step_cost", "hierarchy": name, "trials": trials, "threads": 1,
+                          "lever_m_per_rad": recs["lever"].lever.tolist(),
+                          "us_per_trial_step": {k: round(v, 3) for k, v in med.items()},
+                          "ratio_lever_to_off": round(med["lever"] / med["off"], 4)}), flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--only", default="", help="comma-separated case names (prefixes)")
     ap.add_argument("--list", action="store_true")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--step-cost", action="store_true", help="time the step with the lever's damping against without")
     ap.add_argument("--set", nargs="*", default=[], metavar="OVERRIDE",
                     help="Hydra overrides added to every case (not the README example), e.g. solver.sr_threshold=0.1")
     args = ap.parse_args(argv)
+    if args.step_cost:
+        step_cost()
+        return
     todo = cases(args.quick)
     if args.only:
         want = args.only.split(",")

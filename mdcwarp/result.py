@@ -226,7 +226,7 @@ def merge_results(results: Sequence[Result]) -> Result:
     trial_steps = sum(r.info.get("steps", 0) * len(r.status) for r in results)
     if trial_steps:
         info["seconds_per_trial_step"] = wall / trial_steps
-    for key in ("dt", "steps_per_frame", "settle_steps", "steps", "realtime_factor", "cutoff_hz"):
+    for key in ("dt", "steps_per_frame", "settle_steps", "steps", "realtime_factor", "cutoff_hz", "lever"):
         vals = [r.info.get(key) for r in results]
         info[key] = vals[0] if all(v == vals[0] for v in vals) else vals
     out["info"] = info

@@ -191,6 +191,7 @@ def _structs(scalar):
         data_id: wp.array(dtype=wp.int32)  # (T,) data item of each trial
         qd_bound: wp.array2d(dtype=scalar)  # (D, n) [rad/s | m/s] joint speed beyond which a trial has diverged
         amax: wp.array(dtype=scalar)  # (D,) [m/s^2] bound of each marker's commanded acceleration
+        lever: wp.array(dtype=scalar)  # (D,) [m/rad] directions moving the markers less than this per radian are damped
 
     @wp.struct
     class State:

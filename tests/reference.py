@@ -3,7 +3,7 @@
 import numpy as np
 
 
-def prioritized_qdd(A, levels, qdd_posture=None, rcond=1e-10, metric="mass"):
+def prioritized_qdd(A, levels, qdd_posture=None, rcond=1e-10, metric="mass", lever=0.0, kv=0.0, qd=None):
     """Accelerations of the prioritized operational-space controller with full compensation.
 
     A: (n, n) mass matrix; levels: list of (J_k (r, n), e_k (r,)) with e_k = xdd*_k - Jdot_k qdot,
@@ -11,6 +11,12 @@ def prioritized_qdd(A, levels, qdd_posture=None, rcond=1e-10, metric="mass"):
     A-orthogonally (metric 'mass': N qdd_p) or Euclidean-orthogonally ('joint': (I - pinv(J) J) qdd_p
     with J every level's rows stacked). Returns (qdd, N) with N the dynamically consistent
     null-space projector left after all levels.
+
+    ``lever`` [m/rad] > 0: each level's share v, in the span S of its new directions, solves
+    (G + lever^4 G^-1) c = (J B)^T e' - lever^4 G^-1 B^T kv qd for v = B c, B a Euclidean-orthonormal
+    basis of S, G = (J B)^T (J B), e' = e - J qdd (ControllerSettings.lever, written from its
+    definition: in the basis where G is diagonal, s^4 / (s^4 + lever^4) of the level's own
+    solution, the rest toward -kv qd). The projector is the undamped one.
     """
     n = A.shape[0]
     Ainv = np.linalg.inv(A)
@@ -21,7 +27,15 @@ def prioritized_qdd(A, levels, qdd_posture=None, rcond=1e-10, metric="mass"):
         lam_inv = Jp @ Ainv @ Jp.T
         lam = np.linalg.pinv(lam_inv, rcond=rcond, hermitian=True)
         Jbar = Ainv @ Jp.T @ lam
-        qdd = qdd + Jbar @ (e - J @ qdd)
+        if lever > 0:
+            U, sv, _ = np.linalg.svd(Ainv @ Jp.T, full_matrices=False)
+            B = U[:, sv > rcond * sv[0]]
+            JB = J @ B
+            Gi = np.linalg.inv(JB.T @ JB)
+            c = np.linalg.solve(JB.T @ JB + lever ** 4 * Gi, JB.T @ (e - J @ qdd) - lever ** 4 * Gi @ B.T @ (kv * qd))
+            qdd = qdd + B @ c
+        else:
+            qdd = qdd + Jbar @ (e - J @ qdd)
         N = N - Jbar @ Jp
     if qdd_posture is not None:
         if metric == "mass":

@@ -64,6 +64,28 @@ def test_matches_dense_reference(setup, metric, hierarchy):
     assert np.abs(tau[0] - (A @ ref + b)).max() < 1e-8 * np.abs(tau[0]).max()
 
 
+@pytest.mark.parametrize("hierarchy", ["three", "full41"])
+def test_lever_damping_matches_dense_reference(setup, hierarchy):
+    """ControllerSettings.lever: each level's share against the dense reference written from its
+    definition (reference.prioritized_qdd), kp = 0 and kv = 10 with the goals held (xdd* = -kv
+    Jq_d, so that the joints' damping toward -kv qd counts), no acceleration bound. The lever
+    (50 mm/rad) changes the accelerations by far more than the tolerance."""
+    model, data, q, qd = setup
+    levels_m = [L1, L2, L3] if hierarchy == "three" else FULL41
+    kv, lever = 10.0, 0.05
+    qdd, _ = _evaluate(model, data, [levels_m], q, qd, posture=False, gains=(0.0, kv), lever=lever, amax=1e9)
+    qdd0, _ = _evaluate(model, data, [levels_m], q, qd, posture=False, gains=(0.0, kv), lever=0.0, amax=1e9)
+    A = Dynamics(model, trials=1, dtype="float64", device="cpu").crba(q)[0]
+    levels = []
+    for L in levels_m:
+        J, jdqd = _task_terms(model, q, qd, L)
+        levels.append((J, -kv * (J @ qd[0]) - jdqd))
+    ref, _ = prioritized_qdd(A, levels, rcond=1e-9, lever=lever, kv=kv, qd=qd[0])
+    scale = np.abs(ref).max()
+    assert np.abs(qdd[0] - ref).max() < 1e-8 * scale
+    assert np.abs(qdd0[0] - ref).max() > 1e-3 * scale
+
+
 def test_lower_levels_leave_higher_task_accelerations_unchanged(setup):
     """Adding a lower level (or the posture) changes no higher level's task acceleration (1e-8)."""
     model, data, q, qd = setup

@@ -104,11 +104,13 @@ def test_block_size_changes_nothing():
     assert np.all(np.isfinite(q[32])) and np.array_equal(q[32], q[256])
 
 
-def test_lanes_change_nothing():
+@pytest.mark.parametrize("lever", [None, 0.02])
+def test_lanes_change_nothing(lever):
     """The task levels of a small batch run with one trial per block of lanes, which share each
     level's rows (the launch plan's choice up to 4 trials per multiprocessor): the state, the
     recorded markers and the level figures are bit-identical to one thread per trial, for the
-    paper's subsets, 41 markers in 7 levels and the range level (absurd gains bring its rows)."""
+    paper's subsets, 41 markers in 7 levels and the range level (absurd gains bring its rows),
+    with and without ControllerSettings.lever's damping."""
     import dataclasses
 
     model = build_human()
@@ -117,7 +119,8 @@ def test_lanes_change_nothing():
         [Trial(TaskSpec(levels=FULL41, kp=kp, kv=2 * kp ** 0.5)) for kp in (100, 400)] + [Trial(TaskSpec(kp=4e8, kv=1e5))]
     out = {}
     for lanes in (1, 32):
-        rec = Reconstruction(model, data, trials, device="cuda:0", dtype="float32", sim=SimSettings(settle=0.0))
+        rec = Reconstruction(model, data, trials, device="cuda:0", dtype="float32", sim=SimSettings(settle=0.0),
+                             controller=ControllerSettings(lever=lever))
         assert rec.plan.lanes == 32  # 5 trials: a small batch
         rec.plan = dataclasses.replace(rec.plan, lanes=lanes)
         rec.step(4 * rec.spf)

@@ -197,9 +197,10 @@ def test_realtime_one_trial(paper_run):
     assert res.info["realtime_factor"] > 5
 
 
-def test_split_step_equals_fused_step():
+@pytest.mark.parametrize("lever", [None, 0.02])
+def test_split_step_equals_fused_step(lever):
     """The step as split kernels per control step (the GPU's launch plan, the range level's
-    solves included), its task levels with the
+    solves included; with and without ControllerSettings.lever's damping), its task levels with the
     lanes of a thread block sharing each trial's level rows (the GPU's plan for small batches; here
     four lanes as cooperative CPU fibers, whose barriers interleave them), gives the fused
     launch's numbers bit for bit (generic code, which compiles quickly; one thread per trial in
@@ -215,7 +216,7 @@ def test_split_step_equals_fused_step():
     trials = [Trial(TaskSpec()), Trial(TaskSpec(levels=levels)), Trial(TaskSpec(kp=4e8, kv=1e5))]
     out = []
     for split, lanes in ((False, 1), (True, 4)):
-        rec = Reconstruction(model, data, trials, device="cpu", dtype="float64",
+        rec = Reconstruction(model, data, trials, device="cpu", dtype="float64", controller=ControllerSettings(lever=lever),
                              sim=SimSettings(settle=0.0, chunk=4, kernel_code="generic"))
         rec.plan = dataclasses.replace(rec.plan, lanes=lanes)
         was = wp.config.enable_cpu_blocks
@@ -232,12 +233,13 @@ def test_split_step_equals_fused_step():
     assert out[1][5][2] > 0  # the range level had rows
 
 
-@pytest.mark.parametrize("root,levels", [("floating", "paper"), ("floating", "full41")])
-def test_native_kernels_match_generic(root, levels):
+@pytest.mark.parametrize("root,levels,lever", [("floating", "paper", 0.02), ("floating", "full41", None)])
+def test_native_kernels_match_generic(root, levels, lever):
     """The step compiled for the skeleton (kernel_code='native': straight-line tree solves,
     unrolled support loops) gives the generic step's motion to rounding, float64, with the paper
-    and the 41-marker hierarchies (other trees, fixed roots and forests among them: the tree
-    functions against the generic ones in tests/test_native.py)."""
+    and the 41-marker hierarchies (the paper's with ControllerSettings.lever's damping on; other
+    trees, fixed roots and forests among them: the tree functions against the generic ones in
+    tests/test_native.py)."""
     model = build_human(root=root)
     lv = [list(x) for x in PAPER_LEVELS] if levels == "paper" else \
         yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]
@@ -245,7 +247,7 @@ def test_native_kernels_match_generic(root, levels):
     out = {}
     for code in ("generic", "native"):
         rec = Reconstruction(model, data, [Trial(TaskSpec(levels=lv))] * 2, device="cpu", dtype="float64",
-                             sim=SimSettings(settle=0.2, kernel_code=code))
+                             controller=ControllerSettings(lever=lever), sim=SimSettings(settle=0.2, kernel_code=code))
         assert rec.kernel_code == code
         out[code] = rec.run(progress=False)
     g, n = out["generic"], out["native"]

@@ -33,11 +33,12 @@ def test_noise_estimate_matches_the_noise_put_in(noise_mm, reference_cutoffs):
     assert fc < fc_low
 
 
-def test_damped_task_accelerations_do_not_depend_on_body_mass():
+@pytest.mark.parametrize("damping", [dict(sr_damp=0.3, sr_threshold=1.0), dict(sr_damp=0.0, lever=0.05)])
+def test_damped_task_accelerations_do_not_depend_on_body_mass(damping):
     """The same kinematic state of a model at half and at double the body mass (every segment's
     mass and inertia scaled alike): the commanded joint accelerations agree to rounding with the
-    damping on at every level (sr_threshold = 1 damps any level); a damping added in the units of
-    Lambda^-1 squared would change them by the mass ratio."""
+    damping on at every level (sr_threshold = 1 damps any level; or the lever's, in m/rad); a
+    damping added in the units of Lambda^-1 squared would change them by the mass ratio."""
     data = tai_chi(duration=1.0)
     base = build_human()
     q = random_q(base, 1, np.random.default_rng(2), 0.4)
@@ -46,12 +47,12 @@ def test_damped_task_accelerations_do_not_depend_on_body_mass():
     for mass in (37.0, 148.0):
         model = build_human(stature=1.75, mass=mass)
         rec = Reconstruction(model, data, [Trial(TaskSpec(kp=400.0, kv=40.0))], device="cpu", dtype="float64",
-                             controller=ControllerSettings(sr_damp=0.3, sr_threshold=1.0), sim=SimSettings(init="nominal"))
+                             controller=ControllerSettings(**damping), sim=SimSettings(init="nominal"))
         out.append(rec.evaluate_controller(q, qd, 0.3)[0])
     scale = np.abs(out[0]).max()
     assert np.abs(out[0] - out[1]).max() < 1e-9 * scale
     und = Reconstruction(build_human(stature=1.75, mass=37.0), data, [Trial(TaskSpec(kp=400.0, kv=40.0))], device="cpu",
-                         dtype="float64", controller=ControllerSettings(sr_damp=0.0), sim=SimSettings(init="nominal"))
+                         dtype="float64", controller=ControllerSettings(sr_damp=0.0, lever=0.0), sim=SimSettings(init="nominal"))
     assert np.abs(und.evaluate_controller(q, qd, 0.3)[0] - out[0]).max() > 1e-4 * scale  # the damping is on
 
 
@@ -108,12 +109,31 @@ def test_strict_json_turns_nan_into_null():
 @pytest.mark.parametrize("markers", ["paper", "full41"])
 def test_noisy_tai_chi_runs_with_the_defaults(markers):
     """5 mm noise, no cut-off given, default gains: no trial diverges or is re-seated (the goals
-    are low-passed at the cut-off from the data's own noise)."""
+    are low-passed at the cut-off from the data's own noise), and no joint turns faster than 3x
+    the truth's fastest (the lever from the noise holds the directions the markers barely see;
+    without it the paper's four markers spin the forearm up to about ten times the truth's)."""
     from test_real_data import _run
 
-    data, res = _run(["device=cpu", "plots=false", f"markers={markers}", "data.noise_mm=5", "data.duration=4"])
-    assert res.status == ["ok"] and res.reseats.tolist() == [0]
-    assert np.isfinite(res.q).all()
+    speeds = {}
+    for lever in ([], ["solver.lever=0"]) if markers == "paper" else ([],):
+        data, res = _run(["device=cpu", "plots=false", f"markers={markers}", "data.noise_mm=5", "data.duration=4"] + lever)
+        assert res.status == ["ok"] and res.reseats.tolist() == [0]
+        assert np.isfinite(res.q).all()
+        speeds[bool(lever)] = _speed_ratio(res)
+    assert speeds[False] < 3.0, speeds
+    if markers == "paper":
+        assert speeds[True] > 3.0, speeds
+
+
+def _speed_ratio(res) -> float:
+    """Largest joint speed over the truth's (rotational coordinates, after 0.5 s)."""
+    from mdcwarp.model.skeleton import SLIDE
+
+    model = build_human()
+    rot = np.asarray(model.dof_type) != SLIDE
+    sel = res.time >= 0.5
+    v = model.difference(res.q_true[0, 1:], res.q_true[0, :-1]) / float(res.time[1] - res.time[0])
+    return float(np.abs(res.qd[0, sel][:, rot]).max() / np.abs(v[:, rot]).max())
 
 
 def test_readme_library_example_with_noise():

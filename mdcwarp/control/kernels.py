@@ -20,8 +20,11 @@ least-squares solution U~ (R R^T + lambda^2 I)^-1 R e: lambda = 0 (the exact dyn
 consistent inverse, and the least-squares one for overdetermined levels) while the level's
 smallest pivot stays above ``sr_threshold`` (relative singular value), then lambda^2 grows
 smoothly to ``sr_damp``^2 x that diagonal (``damping``; both in Lambda^-1 units, so the result
-does not depend on the body mass). Damping never touches priority: the level's share stays in
-its own new directions, orthogonal to the higher levels'. On recorded frames the eigenvalues of R R^T (Jacobi) give the condition number of the
+does not depend on the body mass). On noisy data a second damping weighs each direction by how far
+it moves the level's markers per radian (``lever_gram``, ``ControllerSettings.lever``): the
+A-metric cannot single out a light segment seen through a short lever (the forearm's twist), the
+marker noise would spin it up, so such directions are held at the joints instead. Damping never
+touches priority: the level's share stays in its own new directions, orthogonal to the higher levels'. On recorded frames the eigenvalues of R R^T (Jacobi) give the condition number of the
 kept part of Lambda^-1, reported per level.
 
 The same pass propagates the marker position errors through the hierarchy, which gives the
@@ -58,7 +61,7 @@ from . import linalg
 from .linalg import GENERIC_LOOPS, dot_rows, jacobi_eigvals
 
 __all__ = ["get", "FUNCTIONS", "JACOBI_TOL", "add_path", "begin", "servo", "finish", "error_estimate", "project_off_basis",
-           "damping", "resolve_level", "posture"]
+           "damping", "lever_gram", "resolve_level", "posture"]
 
 
 @wp.func
@@ -182,9 +185,55 @@ def damping(piv2: Any, ref: Any, sr_damp: Any, sr_threshold: Any):
 
 
 @wp.func
+def lever_gram(mdl: Any, k: int, nb0: int, U: wp.array2d(dtype=Any), G: wp.array2d(dtype=Any), E: wp.array2d(dtype=Any),
+               V: wp.array2d(dtype=Any), X: wp.array2d(dtype=Any), Bw: wp.array2d(dtype=Any), w: wp.array(dtype=Any),
+               ya: wp.array(dtype=Any), qd: wp.array(dtype=Any), kv: Any, lever2: Any, Lt: Any, cho_solve: wp.Function,
+               unwhiten: wp.Function):
+    """Lower triangle of G + lever^4 Q G^-1 Q into V, and ya -= lever^4 Q G^-1 W^T kv qd, where
+    W = B U~ are the joint accelerations of the level's k new directions (B = L^-1 D^-1/2,
+    ``unwhiten``), Q = W^T W and G = R R^T (its Cholesky factor in E). In the directions that make
+    G and Q both diagonal, G = s^2 Q (s [m/rad]: how far the markers move per radian), the level
+    then follows its markers by s^4 / (s^4 + lever^4) and damps the joints (toward -kv qd) for the
+    rest: directions moving the markers well over ``lever`` per radian are followed as before,
+    those well under it are held, whatever the inertia behind them (independent of the body mass).
+    Scratch: Bw rows 0..k-1 (W), X (k x k: G^-1 Q, column j in row j), w (k)."""
+    n = mdl.n
+    zero = type(lever2)(0.0)
+    l4 = lever2 * lever2
+    for i in range(k):
+        unwhiten(mdl, Lt, U[nb0 + i], Bw[i])
+    for i in range(k):  # Q into V's upper triangle
+        for j in range(i, k):
+            V[i, j] = dot_rows(Bw[i], Bw[j], n)
+        w[i] = kv * dot_rows(Bw[i], qd, n)  # W^T kv qd
+    for j in range(k):  # X = G^-1 Q
+        for i in range(k):
+            X[j, i] = V[wp.min(i, j), wp.max(i, j)]
+        cho_solve(E, k, X[j])
+    for i in range(k):  # X^T = Q G^-1 (G, Q symmetric)
+        s = zero
+        for p in range(k):
+            s += X[i, p] * w[p]
+        ya[i] = ya[i] - l4 * s
+    # Q X below the diagonal, then on it (V's upper triangle holds Q until its diagonal is written)
+    for i in range(k):
+        for j in range(i):
+            s = zero
+            for p in range(k):
+                s += V[wp.min(i, p), wp.max(i, p)] * X[j, p]
+            V[i, j] = G[i, j] + l4 * s
+    for i in range(k):
+        s = zero
+        for p in range(k):
+            s += V[wp.min(i, p), wp.max(i, p)] * X[i, p]
+        V[i, i] = G[i, i] + l4 * s
+
+
+@wp.func
 def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jacobi_tol: Any, lane: int,
                   lanes_of: wp.Function, sync: wp.Function, dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function,
-                  cholesky: wp.Function, cho_solve: wp.Function, gram_rhs: wp.Function):
+                  cholesky: wp.Function, cho_solve: wp.Function, gram_rhs: wp.Function, lever2: Any, kv: Any,
+                  qd: wp.array(dtype=Any), Lt: Any, unwhiten: wp.Function):
     """Resolve one level whose r whitened rows, eacc, epos and rn (the rows' squared norms,
     raw Lambda^-1 diagonal) are in place.
 
@@ -277,6 +326,7 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
         k += 1
     cond = zero
     lam2 = zero
+    damped = int(0)
     if k > 0:
         if lanes > 1:
             gram_rhs(Rc, k, r, c.G[t], c.eacc[t], c.epos[t], c.ya[t], c.yp[t], lane, lanes)
@@ -285,15 +335,24 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
             gram_rhs(Rc, k, r, c.G[t], c.eacc[t], c.epos[t], c.ya[t], c.yp[t], 0, 1)
         cholesky(c.G[t], c.E[t], k, zero, lane, lanes)
         lam2 = damping(piv2, ref, tasks.sr_damp, tasks.sr_threshold)
-        if lam2 > zero:
+        if lever2 > zero:
+            if lane == 0:
+                lever_gram(mdl, k, nb0, U, c.G[t], c.E[t], c.V[t], Rc, c.Bw[t], rn, c.ya[t], qd, kv, lever2, Lt, cho_solve,
+                           unwhiten)
+            if lanes > 1:
+                sync()
+            cholesky(c.V[t], c.V[t], k, lam2, lane, lanes)
+            damped = int(1)
+        elif lam2 > zero:
             cholesky(c.G[t], c.V[t], k, lam2, lane, lanes)
+            damped = int(1)
     if k > 0 and lane == 0:
         G = c.G[t]
         E = c.E[t]
         ya = c.ya[t]
         yp = c.yp[t]
         cho_solve(E, k, yp)
-        if lam2 > zero:
+        if damped != 0:
             cho_solve(c.V[t], k, ya)
         else:
             cho_solve(E, k, ya)
@@ -405,7 +464,7 @@ def posture(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any
 
 
 FUNCTIONS = tuple(getattr(linalg, n) for n in linalg.__all__ if n != "GENERIC_LOOPS") + (
-    add_path, begin, servo, finish, error_estimate, project_off_basis, damping, resolve_level, posture)
+    add_path, begin, servo, finish, error_estimate, project_off_basis, damping, lever_gram, resolve_level, posture)
 """Every controller function (``get`` returns them with the build's loops and solves)."""
 
 JACOBI_TOL = {wp.float32: 1e-13, wp.float64: 1e-28}

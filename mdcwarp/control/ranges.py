@@ -132,7 +132,7 @@ def range_rows(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=
 def joint_limit_level(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d(dtype=Any), w: Any, c: Any,
                       tasks: Any, jacobi_tol: Any, lane: int, lanes_of: wp.Function, sync: wp.Function, dot_sup: wp.Function,
                       add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function, cho_solve: wp.Function,
-                      gram_rhs: wp.Function):
+                      gram_rhs: wp.Function, unwhiten: wp.Function):
     """Top level, the anatomical ranges as inequalities: each coordinate marked in c.range_on (a
     solve without its row broke one of its brakes, ``range_rows``) gets a row asking for that
     brake, c_dd* = jl_kp (bound less the margin - c) - jl_kv c_d; the others have no row. Hinges
@@ -150,7 +150,7 @@ def joint_limit_level(mdl: Any, t: int, q: wp.array2d(dtype=Any), qd: wp.array2d
     r = c.nr[t]
     if r > 0:
         resolve_level(mdl, t, r, c, tasks, 0, jacobi_tol, lane, lanes_of, sync, dot_sup, add2_sup, mgs_rows, cholesky,
-                      cho_solve, gram_rhs)
+                      cho_solve, gram_rhs, type(c.dx2).dtype(0.0), type(c.dx2).dtype(0.0), qd[t], w.L[t], unwhiten)
 
 
 FUNCTIONS = (range_brake, range_side, range_row, range_rows, joint_limit_level)

@@ -10,12 +10,16 @@ import numpy as np
 from ..types import POSTURE_METRICS
 
 __all__ = ["TaskSpec", "ControllerSettings", "PAPER_LEVELS", "RANGE_SETS", "range_choice", "range_dofs", "pack_tasks", "acceleration_bounds", "ACC_FACTOR",
-           "ACC_FLOOR"]
+           "ACC_FLOOR", "marker_levers", "NOISE_ANGLE"]
 
 ACC_FACTOR = 5.0
 """Commanded marker accelerations are bounded at this many times the data's own (``acceleration_bounds``)."""
 ACC_FLOOR = 10.0
 """[m/s^2] the data's acceleration taken as at least this (slow motion still needs room to correct)."""
+
+NOISE_ANGLE = 0.5
+"""[rad] a direction of a level in which the joints must turn by more than this for its markers to
+move by their noise's RMS is taken as unobservable from them (``marker_levers``)."""
 
 PAPER_LEVELS = (("RSHO", "LWRA"), ("LELB", "RWRA"))
 """Demircan et al.'s hierarchy: {right shoulder, left wrist} at level 1, {left elbow, right wrist} at level 2."""
@@ -110,6 +114,13 @@ class ControllerSettings:
         jl_margin [rad], jl_kp [1/s^2], jl_kv [1/s]: the margin inside each bound and the gains of
             the brake toward it; a coordinate gets a row only where the hierarchy's acceleration
             without it breaks jl_kp (bound - c) - jl_kv c_d (``control.ranges``).
+        lever: [m/rad] a level's directions that move its markers by much less than this per
+            radian are held at the joints (damped toward rest) instead of followed, those moving
+            them by much more are followed as without it (a direction moving them s per radian is
+            followed by s^4 / (s^4 + lever^4); ``control.kernels.lever_gram``): noise in the
+            goals of markers that barely see a direction would otherwise spin it up. None
+            (default): per data item, its noise RMS (residual analysis) over ``NOISE_ANGLE``, 0
+            where it has no noise (exact tracking, bit for bit as without it); 0: off.
         max_rows: rows per level at most (3 per marker); None: from the largest level.
     """
 
@@ -123,6 +134,7 @@ class ControllerSettings:
     jl_margin: float = 0.02
     jl_kp: float = 400.0
     jl_kv: float = 40.0
+    lever: float | None = None
     max_rows: int | None = None
 
     def validate(self) -> None:
@@ -130,9 +142,9 @@ class ControllerSettings:
         if self.posture_metric not in POSTURE_METRICS:
             raise ValueError(f"controller.posture_metric={self.posture_metric!r}: use one of {', '.join(POSTURE_METRICS)}")
         range_choice(self.joint_limits)
-        for name in ("vmax", "sr_eps", "sr_damp", "sr_threshold", "amax", "jl_margin", "jl_kp", "jl_kv"):
+        for name in ("vmax", "sr_eps", "sr_damp", "sr_threshold", "amax", "jl_margin", "jl_kp", "jl_kv", "lever"):
             v = getattr(self, name)
-            if v is None and name == "amax":
+            if v is None and name in ("amax", "lever"):
                 continue
             if not np.isfinite(v) or v < 0 or (name in ("vmax", "amax") and v == 0):
                 raise ValueError(f"controller.{name}={v!r} must be finite and {'> 0' if name in ('vmax', 'amax') else '>= 0'}")
@@ -214,3 +226,12 @@ def acceleration_bounds(coef: np.ndarray, valid: np.ndarray, amax: float | None)
         acc = 2.0 * np.linalg.norm(coef[d, :, :, 2], axis=-1)[ok]
         out[d] = ACC_FACTOR * max(float(np.percentile(acc, 99.9)) if acc.size else 0.0, ACC_FLOOR)
     return out
+
+
+def marker_levers(noise: Sequence[float | None], lever: float | None) -> np.ndarray:
+    """(D,) [m/rad] the lever of ``ControllerSettings.lever`` per data item: ``lever`` if given, else
+    each item's noise RMS estimate [m] (None or below the noise floor: no noise, 0) over
+    ``NOISE_ANGLE``."""
+    if lever is not None:
+        return np.full(len(noise), float(lever))
+    return np.array([0.0 if nz is None else float(nz) / NOISE_ANGLE for nz in noise])

@@ -14,7 +14,7 @@ import numpy as np
 
 from .markerdata import MarkerData
 
-__all__ = ["spline_goals", "residual_cutoff", "goal_cutoffs", "log_cutoffs", "NOISE_FLOOR"]
+__all__ = ["spline_goals", "residual_cutoff", "goal_cutoffs", "noise_estimates", "log_cutoffs", "NOISE_FLOOR"]
 
 
 def _runs(mask: np.ndarray):
@@ -89,6 +89,18 @@ def goal_cutoffs(data: Sequence[MarkerData], marker_names: list, cutoff_hz) -> l
             out.append((fc if fc is not None and noise >= NOISE_FLOOR else None, noise))
         else:
             out.append((float(cutoff_hz) if cutoff_hz > 0 else None, None))
+    return out
+
+
+def noise_estimates(data: Sequence[MarkerData], marker_names: list, cutoffs) -> list[float | None]:
+    """Noise RMS estimate [m] of each data item, None where the residual analysis finds no noise
+    (see ``residual_cutoff``, ``NOISE_FLOOR``): the one ``goal_cutoffs`` made, or (a cut-off
+    given) an analysis of its own."""
+    out = []
+    for d, (fc, noise) in zip(data, cutoffs):
+        if noise is None:
+            fc, noise = residual_cutoff(d, marker_names)
+        out.append(noise if fc is not None and noise >= NOISE_FLOOR else None)
     return out
 
 

@@ -88,6 +88,7 @@ class SolverConf:
     sr_damp: float = ControllerSettings.sr_damp
     sr_threshold: float = ControllerSettings.sr_threshold
     amax: Optional[float] = ControllerSettings.amax  # noqa: UP045
+    lever: Optional[float] = ControllerSettings.lever  # noqa: UP045  [m/rad] null: from the data's noise
     posture_metric: str = ControllerSettings.posture_metric
     joint_limits: str = ControllerSettings.joint_limits  # none | forearm | limbs | all (true / false: all / none)
     qd_limit: Optional[float] = SimSettings.qd_limit  # noqa: UP045

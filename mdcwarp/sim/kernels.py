@@ -173,7 +173,7 @@ def record(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: A
 def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: Any, c: Any, tasks: Any, g: Any,
                   rec: Any, lane: int, lanes_of: wp.Function, sync: wp.Function, marker_rows: wp.Function, jacobi_tol: Any,
                   dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
-                  cho_solve: wp.Function, gram_rhs: wp.Function):
+                  cho_solve: wp.Function, gram_rhs: wp.Function, unwhiten: wp.Function):
     """All marker levels of trial t in priority order (rows of missing markers drop out); the
     marker rows, loops and solves are the build's (see ``resolve_level``). ``lanes_of()`` threads
     of a block may share a trial (``lane``, barrier ``sync``): each lane builds the rows of every
@@ -216,8 +216,10 @@ def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: An
                     r += 3
         if lanes > 1:
             sync()
+        lever = g.lever[d]
         cond, added = resolve_level(mdl, t, r, c, tasks, int(slot >= 0), jacobi_tol, lane, lanes_of, sync, dot_sup,
-                                    add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
+                                    add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs, lever * lever, kv, st.qd[t], Lt,
+                                    unwhiten)
         if lane == 0 and slot >= 0 and lev < rec.level_err.shape[2]:
             rec.cond[t, slot, lev] = cond
             e2 = zero
@@ -235,7 +237,7 @@ def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: An
 def task_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any, w: Any, c: Any, tasks: Any, g: Any,
                 rec: Any, ranges: int, lane: int, lanes_of: wp.Function, sync: wp.Function, marker_rows: wp.Function,
                 jacobi_tol: Any, dot_sup: wp.Function, add2_sup: wp.Function, mgs_rows: wp.Function, cholesky: wp.Function,
-                cho_solve: wp.Function, gram_rhs: wp.Function):
+                cho_solve: wp.Function, gram_rhs: wp.Function, unwhiten: wp.Function):
     """The range level (``ranges`` set: the rows ``c.qdd``, the hierarchy's acceleration without
     them, calls for) and every marker level, in priority order (the build's marker rows, loops and
     solves; ``lanes_of()`` threads of a block per trial, see marker_levels)."""
@@ -246,9 +248,9 @@ def task_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: Any,
         sync()
     if ranges != 0:
         joint_limit_level(mdl, t, st.q, st.qd, w, c, tasks, jacobi_tol, lane, lanes_of, sync, dot_sup, add2_sup, mgs_rows,
-                          cholesky, cho_solve, gram_rhs)
+                          cholesky, cho_solve, gram_rhs, unwhiten)
     marker_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, lane, lanes_of, sync, marker_rows, jacobi_tol, dot_sup,
-                  add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
+                  add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs, unwhiten)
 
 
 def _build(scalar, parent=None, marker_links=(), fast_math=False):
@@ -304,7 +306,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
         solve = int(0)
         while solve >= 0:  # one call site: the levels' code is large
             task_levels(mdl, v, t, d, time, slot, st, w, c, tasks, g, rec, wp.where(solve > 0, 1, 0), 0, one_lane,
-                        no_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
+                        no_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs,
+                        unwhiten)
             c.range_solve[t] = solve
             range_check(mdl, t, use_posture, refresh, st, w, c, tasks)
             solve = c.range_solve[t]
@@ -346,7 +349,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
         active, time, slot, refresh = clock(t, st, g, rec, prm)
         if active != 0:
             task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, 0, 0, one_lane,
-                        no_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
+                        no_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs,
+                        unwhiten)
             c.range_solve[t] = 0
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
@@ -362,7 +366,7 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
             if active != 0:
                 task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, 0, lane,
                             block_lanes, block_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky,
-                            cho_solve, gram_rhs)
+                            cho_solve, gram_rhs, unwhiten)
                 if lane == 0:
                     c.range_solve[t] = 0
 
@@ -384,7 +388,8 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
         active, time, slot, refresh = clock(t, st, g, rec, prm)
         if active != 0 and c.range_solve[t] > 0:
             task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, 1, 0, one_lane,
-                        no_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs)
+                        no_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs,
+                        unwhiten)
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_range_levels_lanes_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals,
@@ -397,7 +402,7 @@ def _build(scalar, parent=None, marker_links=(), fast_math=False):
             if active != 0 and c.range_solve[t] > 0:
                 task_levels(mdl, st.model_id[t], t, g.data_id[t], time, slot, st, w, c, tasks, g, rec, 1, lane,
                             block_lanes, block_sync, marker_rows, jacobi_tol, dot_sup, add2_sup, mgs_rows, cholesky,
-                            cho_solve, gram_rhs)
+                            cho_solve, gram_rhs, unwhiten)
 
     @wp.kernel(enable_backward=False, module="unique", module_options=fast)
     def split_finish_kernel(mdl: ModelArrays, st: State, w: Work, c: CWork, tasks: Tasks, g: Goals, rec: Record,

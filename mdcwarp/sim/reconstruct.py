@@ -28,12 +28,13 @@ from ..control.tasks import (
     ControllerSettings,
     TaskSpec,
     acceleration_bounds,
+    marker_levers,
     pack_tasks,
     range_choice,
     range_dofs,
 )
 from ..data.markerdata import MarkerData, warn_unseen
-from ..data.trajectory import goal_cutoffs, log_cutoffs
+from ..data.trajectory import goal_cutoffs, log_cutoffs, noise_estimates
 from ..dynamics import kernels as DK
 from ..dynamics.batch import alloc, alloc_work, check_same_topology, upload_models
 from ..fit.initial import start_postures
@@ -144,6 +145,13 @@ class Reconstruction:
             S, self.data, data_id, m0.marker_names, [fc for fc, _ in self.cutoffs], self.sim.max_gap, dev)
         self.amax = acceleration_bounds(self.goal_coef, self.goal_valid, self.ctrl.amax)
         self.goals.amax = wp.array(self.amax.astype(self.dtype), dtype=self.scalar, device=dev)  # qd_bound: reset()
+        noise = noise_estimates(self.data, m0.marker_names, self.cutoffs) if self.ctrl.lever is None else [None] * len(self.data)
+        self.lever = marker_levers(noise, self.ctrl.lever)
+        for d, lever in enumerate(self.lever):
+            if lever > 0:
+                log.info("data item %d: directions its markers move by less than %.1f mm per radian are held, not followed "
+                         "(solver.lever%s)", d, 1e3 * lever, "" if self.ctrl.lever is not None else ": its noise over 0.5 rad")
+        self.goals.lever = wp.array(self.lever.astype(self.dtype), dtype=self.scalar, device=dev)
         self._first_goals = self.goal_coef[:, 0, :, 0, :]
         self.C = min(self.sim.chunk, F)
         self.nq = m0.nq
@@ -282,7 +290,7 @@ class Reconstruction:
         status = [STATUS_NAMES.get(int(s), "unknown") for s in status_code]
         status = [STATUS_RECOVERED if st == "ok" and self.reseats[t] else st for t, st in enumerate(status)]
         steps = self.settle_steps + (F - 1) * self.spf + 1
-        info = dict(cutoff_hz=[fc for fc, _ in self.cutoffs], wall_time=wall, dt=self.dt, steps_per_frame=self.spf, settle_steps=self.settle_steps, steps=steps,
+        info = dict(cutoff_hz=[fc for fc, _ in self.cutoffs], lever=self.lever.tolist(), wall_time=wall, dt=self.dt, steps_per_frame=self.spf, settle_steps=self.settle_steps, steps=steps,
                     device=self.device, dtype=np.dtype(self.dtype).name, trials=self.T,
                     kernel_code=self.plan.kernel_code, fast_math=self.plan.fast_math, split=self.plan.split,
                     trial_pad=int(self.sim.trial_pad), threads=self.threads,
