@@ -39,7 +39,7 @@ from dynamics import bench as dynamics_chain_bench  # sibling script (its folder
 
 import mdcwarp.dynamics.batch as dynamics_batch
 from mdcwarp._warp import init, resolve_device, trial_major
-from mdcwarp.control import PAPER_LEVELS, TaskSpec
+from mdcwarp.control import PAPER_LEVELS, ControllerSettings, TaskSpec
 from mdcwarp.dynamics import TRIAL_PAD
 from mdcwarp.fit import tai_chi
 from mdcwarp.model import PAPER_MARKERS, build_human
@@ -90,22 +90,22 @@ def timed(fn, repeats, device):
     return statistics.median(ts), min(ts)
 
 
-def _reconstruction(device, T, levels, frames, data, kernel_code, fast_math, trial_pad):
+def _reconstruction(device, T, levels, frames, data, kernel_code, fast_math, trial_pad, lever=None):
     # the run's own start (least squares on the first frame): a start off the markers trips the
     # divergence bounds, and a frozen trial skips the work being timed
     model = build_human()
     return model, Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * T, device=device,
-                                 sim=SimSettings(settle=0.0, chunk=max(frames, 1),
+                                 controller=ControllerSettings(lever=lever), sim=SimSettings(settle=0.0, chunk=max(frames, 1),
                                                  kernel_code=kernel_code, fast_math=fast_math, trial_pad=trial_pad))
 
 
 def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=None, split=None, kernel_code="auto",
-             fast_math=True, trial_pad=TRIAL_PAD, lanes=None):
+             fast_math=True, trial_pad=TRIAL_PAD, lanes=None, lever=None):
     """ns per trial-step of the whole step, launched as the run launches it (``split`` None) or in
     the other mode, ``frames`` capture frames per timed launch (one CUDA graph on a GPU), in blocks
     of ``block_dim`` threads (None: the run's, sized to the batch), the task levels with ``lanes``
     threads per trial (None: the run's)."""
-    model, rec = _reconstruction(device, T, levels, frames, data, kernel_code, fast_math, trial_pad)
+    model, rec = _reconstruction(device, T, levels, frames, data, kernel_code, fast_math, trial_pad, lever)
     if lanes is not None:
         rec.plan = dataclasses.replace(rec.plan, lanes=int(lanes))
     block_dim = rec.plan.block_dim if block_dim is None else int(block_dim)
@@ -128,7 +128,8 @@ def dmc_step(device, T, levels, name, repeats, frames, data, block_dim=None, spl
                 markers=sum(len(x) for x in levels), levels=len(levels), median_s_per_trial_step=med / (nsteps * T),
                 min_s_per_trial_step=best / (nsteps * T), trial_steps_per_s=nsteps * T / med,
                 bytes_per_trial=mem / T, steps_per_launch=nsteps, graph=graph is not None, diverged=int((st == STATUS_DIVERGED).sum()),
-                repeats=repeats, block_dim=block_dim, lanes=rec.plan.lanes if split else 1)
+                repeats=repeats, block_dim=block_dim, lanes=rec.plan.lanes if split else 1,
+                lever_m_per_rad=float(rec.lever[0]))
 
 
 def dmc_stages(device, T, levels, name, repeats, frames, data, block_dim=None, kernel_code="auto", fast_math=True,
@@ -219,6 +220,8 @@ def main(argv=None):
     p.add_argument("--device", default="cuda:0")
     p.add_argument("--trials", type=int, nargs="+", default=[64, 1024, 8192, 32768, 131072])
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--noise-mm", type=float, default=0.0, help="marker noise of the tai chi [mm] (the lever from it)")
+    p.add_argument("--lever", type=float, default=None, help="solver.lever [m/rad] (default: from the noise)")
     p.add_argument("--frames", type=int, default=4, help="capture frames (x17 steps) per timed launch")
     p.add_argument("--no-mujoco-warp", action="store_true")
     p.add_argument("--only", default=None, help="comma list of benches to run")
@@ -243,7 +246,7 @@ def main(argv=None):
     a = p.parse_args(argv)
     init()
     dev = resolve_device(a.device)
-    data = tai_chi(duration=4.0, device=dev)
+    data = tai_chi(duration=4.0, noise_mm=a.noise_mm, device=dev)
     rows = []
     only = set(a.only.split(",")) if a.only else None
 
@@ -277,7 +280,8 @@ def main(argv=None):
                                                 for lay in a.layout):
                                     with scratch_layout(lay):
                                         r = dmc_step(dev, T, levels, name, a.repeats, a.frames, data, bd,
-                                                     kernel_code=tc, fast_math=fm, trial_pad=pad, lanes=ln)
+                                                     kernel_code=tc, fast_math=fm, trial_pad=pad, lanes=ln,
+                                                     lever=a.lever)
                                     r = dict(r, layout=lay) if len(a.layout) > 1 or lay != "device" else r
                                     emit(dict(r, instance=inst) if a.instances > 1 else r)
                     if a.split:  # the other mode than the one run() uses for these kernels
