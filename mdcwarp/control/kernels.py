@@ -252,7 +252,11 @@ def resolve_level(mdl: Any, t: int, r: int, c: Any, tasks: Any, report: int, jac
     Gram-Schmidt updates (one row per lane at a time), the Gram matrix's entries and each column
     of its Cholesky factor are the level's parallel work; lane 0 takes the serial remainder (pivot
     vectors, triangular solves, the z update, the bookkeeping). Every row and entry is computed in
-    the order one thread computes it, so the result does not depend on the lane count."""
+    the order one thread computes it, so the result does not depend on the lane count.
+
+    ``lever2`` > 0 (the data item's lever squared [m^2/rad^2]) damps the level by lever instead
+    (``lever_gram``, on lane 0, with the level's ``kv``, the joint speeds ``qd``, the factor ``Lt``
+    and the build's ``unwhiten``); the A-metric damping then applies on top."""
     lanes = lanes_of()
     zero = type(tasks.sr_eps)(0.0)
     one = type(tasks.sr_eps)(1.0)

@@ -182,6 +182,7 @@ def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: An
     zero = type(time)(0.0)
     R = c.Jr.shape[1]
     Lt = w.L[t]
+    lever = g.lever[d]
     Jr = c.Jr[t]
     nl = tasks.n_levels[t]
     for lev in range(nl):
@@ -216,7 +217,6 @@ def marker_levels(mdl: Any, v: int, t: int, d: int, time: Any, slot: int, st: An
                     r += 3
         if lanes > 1:
             sync()
-        lever = g.lever[d]
         cond, added = resolve_level(mdl, t, r, c, tasks, int(slot >= 0), jacobi_tol, lane, lanes_of, sync, dot_sup,
                                     add2_sup, mgs_rows, cholesky, cho_solve, gram_rhs, lever * lever, kv, st.qd[t], Lt,
                                     unwhiten)
