@@ -4,7 +4,8 @@ Every case runs the job's own path (Hydra config -> build_job -> make_solver -> 
 default settings (no cut-off given, default gains) unless the case names an override, on the CPU
 in float32 as a user would. Per case: trials ok / recovered / diverged, re-seats, the RMS error
 of the controlled markers [mm] per level after 0.5 s, and on synthetic data the largest joint
-speed against the truth's (root translation excluded). Metrics cover the tracked frames only (as the
+speed against the truth's (root translation excluded) and the median joint error against the
+truth (geodesic per ball joint, as ``dmc_vs_ik.py``) [deg]. Metrics cover the tracked frames only (as the
 job's summary: frames flagged re-seated or diverged are left out and counted).
 
     python benchmarks/robustness.py [--only NAME,...] [--list] [--quick] [--set OVERRIDE ...]
@@ -114,6 +115,11 @@ def measure(model, res) -> dict:
         v = model.difference(q_true[1:], q_true[:-1]) * float(1 / (res.time[1] - res.time[0]))
         row["qd_true_max"] = float(np.nanmax(np.abs(v[:, rot])))
         row["qd_ratio"] = round(row["qd_max"] / max(row["qd_true_max"], 1e-9), 3)
+        from dmc_vs_ik import joint_errors
+
+        err = [float(np.degrees(np.median(joint_errors(model, res.q[t, sel].astype(np.float64), res.q_true[t, sel]))))
+               for t in range(T)]
+        row["joint_error_deg_median"] = float(np.median(err))  # per trial over joints and frames, then over trials
     return row
 
 
