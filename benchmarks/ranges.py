@@ -23,7 +23,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from robustness import CMU, HAMNER, SHARED, measure, run_overrides  # noqa: E402  (sibling script)
+from robustness import CMU, HAMNER, SHARED, hierarchies, measure, run_overrides, step_costs  # noqa: E402  (sibling script)
 
 TRIALS = {
     "cmu_85_02": ["data=c3d", f"data.path={SHARED / 'cmu' / '85_02.c3d'}", *CMU, "markers=full41_flat"],
@@ -47,41 +47,19 @@ def excursions(model, res) -> dict:
     return out
 
 
-def step_cost(trials: int = 512, rounds: int = 3) -> None:
+def step_cost(trials: int = 512) -> None:
     """µs per trial-step of the whole step on the CPU (one thread, tai chi) with the range task
     holding the forearm (the default) and none, interleaved rounds, medians: one line per hierarchy."""
-    import statistics
-    import time
-
-    import yaml
-
-    from mdcwarp.control import PAPER_LEVELS, ControllerSettings, TaskSpec
+    from mdcwarp.control import ControllerSettings
     from mdcwarp.fit import tai_chi
     from mdcwarp.model import build_human
-    from mdcwarp.sim import Reconstruction, SimSettings, Trial
 
-    full41 = yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]
     model, data = build_human(), tai_chi(duration=4.0)
-    for name, levels in (("paper", [list(x) for x in PAPER_LEVELS]), ("full41", full41)):
-        recs = {jl: Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * trials, device="cpu", dtype="float32",
-                                   controller=ControllerSettings(joint_limits=jl),
-                                   sim=SimSettings(settle=0.0, chunk=64, threads=1)) for jl in ("none", "forearm")}
-        for r in recs.values():
-            r.plan.load()
-            r.step(r.spf)
-        times = {k: [] for k in recs}
-        cpu = {k: [] for k in recs}  # the process's CPU time: a VM's stolen time left out
-        for _ in range(rounds):
-            for k, r in recs.items():
-                t0, c0 = time.perf_counter(), time.process_time()
-                r.step(2 * r.spf)
-                times[k].append((time.perf_counter() - t0) / (2 * r.spf * trials))
-                cpu[k].append((time.process_time() - c0) / (2 * r.spf * trials))
-        med = {k: 1e6 * statistics.median(v) for k, v in times.items()}
-        med_cpu = {k: 1e6 * statistics.median(v) for k, v in cpu.items()}
+    for name, levels in hierarchies():
+        ctrl = {jl: ControllerSettings(joint_limits=jl) for jl in ("none", "forearm")}
+        med, med_cpu, _ = step_costs(model, data, levels, ctrl, trials)
         print(json.dumps({"bench": "range_task_step_cost", "hierarchy": name, "trials": trials, "threads": 1,
-                          "us_per_trial_step": {k: round(v, 3) for k, v in med.items()},
-                          "cpu_us_per_trial_step": {k: round(v, 3) for k, v in med_cpu.items()},
+                          "us_per_trial_step": med, "cpu_us_per_trial_step": med_cpu,
                           "ratio_forearm_to_none": round(med["forearm"] / med["none"], 4)}), flush=True)
 
 

@@ -123,38 +123,58 @@ def measure(model, res) -> dict:
     return row
 
 
-def step_cost(trials: int = 512, rounds: int = 3) -> None:
-    """µs per trial-step of the whole step on the CPU (one thread, float32, tai chi with 5 mm
-    noise: the goals filtered as the job does) with ``solver.lever`` from the noise (the default)
-    and 0 (off), interleaved rounds, medians: one line per hierarchy."""
+def step_costs(model, data, levels, controllers: dict, trials: int = 512, rounds: int = 3) -> tuple[dict, dict, dict]:
+    """µs per trial-step of the whole step on the CPU (one thread, float32, ``trials`` copies of one
+    trial) for each of ``controllers`` (name: ControllerSettings), in interleaved rounds: medians of
+    the wall time and of the process's CPU time (a VM's stolen time left out), each {name: µs},
+    and the reconstructions {name: Reconstruction}."""
     import statistics
 
-    import yaml
-
-    from mdcwarp.control import PAPER_LEVELS, ControllerSettings, TaskSpec
-    from mdcwarp.fit import tai_chi
-    from mdcwarp.model import build_human
+    from mdcwarp.control import TaskSpec
     from mdcwarp.sim import Reconstruction, SimSettings, Trial
 
+    recs = {k: Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * trials, device="cpu", dtype="float32",
+                              controller=ctrl, sim=SimSettings(settle=0.0, chunk=64, threads=1))
+            for k, ctrl in controllers.items()}
+    for r in recs.values():
+        r.plan.load()
+        r.step(r.spf)
+    wall = {k: [] for k in recs}
+    cpu = {k: [] for k in recs}
+    for _ in range(rounds):
+        for k, r in recs.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            r.step(2 * r.spf)
+            wall[k].append((time.perf_counter() - t0) / (2 * r.spf * trials))
+            cpu[k].append((time.process_time() - c0) / (2 * r.spf * trials))
+    med = {k: round(1e6 * statistics.median(v), 3) for k, v in wall.items()}
+    med_cpu = {k: round(1e6 * statistics.median(v), 3) for k, v in cpu.items()}
+    return med, med_cpu, recs
+
+
+def hierarchies() -> tuple:
+    """(name, levels) of the paper's subsets and the 41 markers in 7 levels."""
+    import yaml
+
+    from mdcwarp.control import PAPER_LEVELS
+
     full41 = yaml.safe_load((ROOT / "conf" / "markers" / "full41.yaml").read_text())["levels"]
+    return ("paper", [list(x) for x in PAPER_LEVELS]), ("full41", full41)
+
+
+def step_cost(trials: int = 512) -> None:
+    """The step with ``solver.lever`` from the noise (the default) and 0 (off), tai chi with 5 mm
+    noise (the goals filtered as the job does): one line per hierarchy."""
+    from mdcwarp.control import ControllerSettings
+    from mdcwarp.fit import tai_chi
+    from mdcwarp.model import build_human
+
     model, data = build_human(), tai_chi(duration=6.0, noise_mm=5.0)
-    for name, levels in (("paper", [list(x) for x in PAPER_LEVELS]), ("full41", full41)):
-        recs = {k: Reconstruction(model, data, [Trial(TaskSpec(levels=levels))] * trials, device="cpu", dtype="float32",
-                                  controller=ControllerSettings(lever=lever), sim=SimSettings(settle=0.0, chunk=64, threads=1))
-                for k, lever in (("off", 0.0), ("lever", None))}
-        for r in recs.values():
-            r.plan.load()
-            r.step(r.spf)
-        times = {k: [] for k in recs}
-        for _ in range(rounds):
-            for k, r in recs.items():
-                t0 = time.perf_counter()
-                r.step(2 * r.spf)
-                times[k].append((time.perf_counter() - t0) / (2 * r.spf * trials))
-        med = {k: 1e6 * statistics.median(v) for k, v in times.items()}
+    for name, levels in hierarchies():
+        ctrl = {"off": ControllerSettings(lever=0.0), "lever": ControllerSettings()}
+        med, med_cpu, recs = step_costs(model, data, levels, ctrl, trials)
         print(json.dumps({"bench": "lever_step_cost", "hierarchy": name, "trials": trials, "threads": 1,
-                          "lever_m_per_rad": recs["lever"].lever.tolist(),
-                          "us_per_trial_step": {k: round(v, 3) for k, v in med.items()},
+                          "lever_m_per_rad": recs["lever"].lever.tolist(), "us_per_trial_step": med, "cpu_us_per_trial_step": med_cpu,
                           "ratio_lever_to_off": round(med["lever"] / med["off"], 4)}), flush=True)
 
 

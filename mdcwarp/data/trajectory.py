@@ -98,9 +98,9 @@ def noise_estimates(data: Sequence[MarkerData], marker_names: list, cutoffs) -> 
     given) an analysis of its own."""
     out = []
     for d, (fc, noise) in zip(data, cutoffs):
-        if noise is None:
-            fc, noise = residual_cutoff(d, marker_names)
-        out.append(noise if fc is not None and noise >= NOISE_FLOOR else None)
+        if noise is None:  # a cut-off was given: the analysis goal_cutoffs makes without one
+            fc, noise = goal_cutoffs([d], marker_names, None)[0]
+        out.append(noise if fc is not None else None)
     return out
 
 
